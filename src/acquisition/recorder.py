@@ -1,0 +1,268 @@
+"""One trial's MCAP file, written by one thread from bounded per-topic queues.
+
+Devices call `put()` from their own threads; only the writer thread touches the mcap
+`Writer` (it has no lock). The file is written as `trial-NNNN.mcap.partial`, flushed and
+fsynced every second and at every phase change so that a crash loses at most a second,
+then finished, fsynced and renamed.
+"""
+
+import hashlib
+import os
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mcap.writer import CompressionType, Writer
+
+from acquisition.channels import ChannelSpec
+from rig.errors import RecordingError
+from rig.samples import Sample
+
+_COMPRESSION = {
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+    "none": CompressionType.NONE,
+}
+LIBRARY = "rig-suite/0.1"
+
+
+@dataclass
+class RecorderStats:
+    """What a finished recording holds: counts, drops and the file's hash."""
+
+    path: Path
+    messages: dict[str, int] = field(default_factory=dict)
+    dropped: dict[str, int] = field(default_factory=dict)
+    first_ns: dict[str, int] = field(default_factory=dict)
+    last_ns: dict[str, int] = field(default_factory=dict)
+    sha256: str = ""
+    bytes: int = 0
+
+
+class _TopicQueue:
+    __slots__ = (
+        "spec",
+        "channel_id",
+        "items",
+        "capacity",
+        "sequence",
+        "dropped",
+        "written",
+        "first_ns",
+        "last_ns",
+    )
+
+    def __init__(self, spec: ChannelSpec) -> None:
+        self.spec = spec
+        self.channel_id = -1
+        self.items: deque[Sample] = deque()
+        self.capacity = spec.queue_capacity
+        self.sequence = 0
+        self.dropped = 0
+        self.written = 0
+        self.first_ns = None
+        self.last_ns = None
+
+
+class TrialRecorder:
+    """Records one trial; `put()` is thread-safe, everything else is the runner's.
+
+    With `block_when_full` (virtual time: nothing waits on the wall clock) a full queue
+    makes the producer wait; otherwise the sample is dropped and counted for its topic.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        channels: list[ChannelSpec],
+        metadata: dict[str, str],
+        attachments: dict[str, bytes] | None = None,
+        compression: str = "zstd",
+        chunk_size: int = 1 << 20,
+        fsync_interval_s: float = 1.0,
+        block_when_full: bool = False,
+    ) -> None:
+        if path.suffix != ".mcap":
+            raise RecordingError(f"trial files end in .mcap, got {path.name}")
+        self.path = path
+        self.partial_path = path.with_name(path.name + ".partial")
+        if path.exists() or self.partial_path.exists():
+            raise RecordingError(f"{path} already exists: recordings are never overwritten")
+        self._queues = {c.topic: _TopicQueue(c) for c in channels}
+        self._metadata = metadata
+        self._attachments = attachments or {}
+        self._compression = _COMPRESSION[compression]
+        self._chunk_size = chunk_size
+        self._fsync_interval = fsync_interval_s
+        self._block = block_when_full
+        self._cond = threading.Condition()
+        self._flush_requested = False
+        self._closing = False
+        self._error: BaseException | None = None
+        self._thread: threading.Thread | None = None
+        self._file = None
+
+    # --- producer side ---------------------------------------------------------------
+
+    def start(self) -> "TrialRecorder":
+        self._file = open(self.partial_path, "xb")  # noqa: SIM115 - closed by the writer thread
+        self._thread = threading.Thread(
+            target=self._run, name=f"recorder {self.path.name}", daemon=True
+        )
+        self._thread.start()
+        return self
+
+    def put(self, sample: Sample) -> None:
+        """Queue a sample for writing; samples on unknown topics are a programming error."""
+        q = self._queues.get(sample.topic)
+        if q is None:
+            raise RecordingError(f"no channel registered for {sample.topic}")
+        with self._cond:
+            self._raise_if_failed()
+            if len(q.items) >= q.capacity:
+                if not self._block:
+                    q.dropped += 1
+                    return
+                while len(q.items) >= q.capacity and self._error is None and not self._closing:
+                    self._cond.wait(0.1)
+                self._raise_if_failed()
+            q.items.append(sample)
+            self._cond.notify_all()
+
+    def flush(self) -> None:
+        """Ask the writer to flush and fsync now (a phase change)."""
+        with self._cond:
+            self._flush_requested = True
+            self._cond.notify_all()
+
+    def finish(self, outcome: dict[str, str]) -> RecorderStats:
+        """Drain, write `outcome` metadata and the summary, fsync, rename; return the stats."""
+        with self._cond:
+            self._outcome = outcome
+            self._closing = True
+            self._cond.notify_all()
+        self._thread.join()
+        self._raise_if_failed()
+        os.replace(self.partial_path, self.path)
+        _fsync_dir(self.path.parent)
+        return self._stats()
+
+    @property
+    def dropped(self) -> dict[str, int]:
+        return {t: q.dropped for t, q in self._queues.items()}
+
+    def _raise_if_failed(self) -> None:
+        if self._error is not None:
+            raise RecordingError(
+                f"recording {self.partial_path.name} failed: {self._error}"
+            ) from self._error
+
+    # --- the writer thread -----------------------------------------------------------
+
+    def _run(self) -> None:
+        try:
+            writer = Writer(self._file, chunk_size=self._chunk_size, compression=self._compression)
+            writer.start(profile="", library=LIBRARY)
+            for q in self._queues.values():
+                s = q.spec
+                schema_id = writer.register_schema(s.schema_name, s.schema_encoding, s.schema_data)
+                q.channel_id = writer.register_channel(
+                    s.topic, s.message_encoding, schema_id, s.metadata
+                )
+            writer.add_metadata("trial", self._metadata)
+            for name, data in self._attachments.items():
+                writer.add_attachment(0, 0, name, "text/plain", data)
+            self._sync(writer)
+            last_sync = time.monotonic()
+            while True:
+                with self._cond:
+                    while (
+                        not self._closing
+                        and not self._flush_requested
+                        and not any(q.items for q in self._queues.values())
+                    ):
+                        self._cond.wait(self._fsync_interval)
+                        if time.monotonic() - last_sync >= self._fsync_interval:
+                            break
+                    batches = [(q, list(q.items)) for q in self._queues.values() if q.items]
+                    for q, _ in batches:
+                        q.items.clear()
+                    closing, flush = self._closing, self._flush_requested
+                    self._flush_requested = False
+                    self._cond.notify_all()
+                for q, items in batches:
+                    self._write(writer, q, items)
+                now = time.monotonic()
+                if closing:
+                    with self._cond:
+                        leftover = any(q.items for q in self._queues.values())
+                    if leftover:
+                        continue
+                    writer.add_metadata("outcome", self._outcome_with_counts())
+                    writer.finish()
+                    self._file.flush()
+                    os.fsync(self._file.fileno())
+                    self._bytes = self._file.tell()
+                    self._file.close()
+                    return
+                if flush or now - last_sync >= self._fsync_interval:
+                    self._sync(writer)
+                    last_sync = now
+        except BaseException as e:  # stored and re-raised to the runner on its next call
+            with self._cond:
+                self._error = e
+                self._cond.notify_all()
+            if self._file is not None and not self._file.closed:
+                self._file.close()
+
+    def _write(self, writer: Writer, q: _TopicQueue, items: list[Sample]) -> None:
+        encode, cid = q.spec.encode, q.channel_id
+        for sample in items:
+            writer.add_message(
+                channel_id=cid,
+                log_time=sample.log_time_ns,
+                publish_time=sample.publish_time_ns,
+                sequence=q.sequence & 0xFFFFFFFF,
+                data=encode(sample.payload, sample.log_time_ns),
+            )
+            q.sequence += 1
+        q.written += len(items)
+        if q.first_ns is None:
+            q.first_ns = items[0].log_time_ns
+        q.last_ns = items[-1].log_time_ns
+
+    def _sync(self, writer: Writer) -> None:
+        writer.flush()
+        os.fsync(self._file.fileno())
+
+    def _outcome_with_counts(self) -> dict[str, str]:
+        out = dict(self._outcome)
+        for topic, q in self._queues.items():
+            out[f"messages{topic}"] = str(q.written)
+            out[f"dropped{topic}"] = str(q.dropped)
+        return out
+
+    def _stats(self) -> RecorderStats:
+        digest = hashlib.sha256()
+        with open(self.path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                digest.update(block)
+        return RecorderStats(
+            path=self.path,
+            messages={t: q.written for t, q in self._queues.items()},
+            dropped={t: q.dropped for t, q in self._queues.items()},
+            first_ns={t: q.first_ns for t, q in self._queues.items() if q.first_ns is not None},
+            last_ns={t: q.last_ns for t, q in self._queues.items() if q.last_ns is not None},
+            sha256=digest.hexdigest(),
+            bytes=self._bytes,
+        )
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)

@@ -1,0 +1,350 @@
+"""The rig file: TOML read into pydantic models that reject unknown keys.
+
+Each device section has a `kind` that chooses its backend (see `rig.factory`). Every
+problem in a file is reported at once, with its key path and a hint.
+"""
+
+import difflib
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from rig.errors import ConfigError
+from trajectories import Pose, PullRanges, Workspace
+
+BUILTIN_SIM_RIG = "built-in simulated rig"
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+Range = tuple[float, float]
+
+
+def _ordered(value: Range, name: str) -> Range:
+    if value[0] > value[1]:
+        raise ValueError(f"{name} must be [low, high], got {list(value)}")
+    return value
+
+
+# --- devices -------------------------------------------------------------------------
+
+
+class SimArmConfig(_Section):
+    kind: Literal["sim"]
+
+
+class XArmConfig(_Section):
+    kind: Literal["xarm"]
+    ip: str = Field(description="controller address, e.g. 192.168.1.200")
+    collision_sensitivity: int = Field(3, ge=0, le=5)
+    tcp_load_kg: float = Field(0.35, ge=0)
+    tcp_load_com_mm: tuple[float, float, float] = (0.0, 0.0, 40.0)
+
+
+class SimBoardConfig(_Section):
+    kind: Literal["sim"]
+    rate_hz: float = Field(150.0, gt=0)
+    clock_drift_ppm: float = 2000.0
+
+
+class ArduinoBoardConfig(_Section):
+    kind: Literal["arduino"]
+    port: str = Field(description="/dev/serial/by-id/... is stable across replugs")
+    baud: int = 500_000
+    rate_hz: float = Field(150.0, gt=0)
+
+
+class SimLoadCellConfig(_Section):
+    kind: Literal["sim"]
+    rate_hz: float = Field(150.0, gt=0)
+    noise_n: float = Field(0.02, ge=0)
+
+
+class BoardAdcLoadCellConfig(_Section):
+    kind: Literal["board_adc"]
+    newtons_per_count: float
+    tare_counts: int = 0
+
+
+class SerialLoadCellConfig(_Section):
+    kind: Literal["serial_amplifier"]
+    port: str
+    baud: int = 115_200
+    newtons_per_unit: float = 1.0
+
+
+class SimCameraConfig(_Section):
+    kind: Literal["sim"]
+    width: int = Field(1280, ge=64)
+    height: int = Field(720, ge=48)
+    fps: float = Field(30.0, gt=0)
+    jpeg_quality: int = Field(85, ge=10, le=100)
+
+
+class OpenCVCameraConfig(_Section):
+    kind: Literal["opencv"]
+    device: str = Field(description="/dev/video0, or a video file to replay")
+    width: int = 1280
+    height: int = 720
+    fps: float = 30.0
+
+
+class SimOutputConfig(_Section):
+    kind: Literal["sim"]
+    safe_state: Literal["engaged", "released"] = "released"
+
+
+class XArmOutputConfig(_Section):
+    kind: Literal["xarm_controller_gpio", "xarm_tool_gpio"]
+    pin: int = Field(ge=0, le=15)
+    active_high: bool = True
+    safe_state: Literal["engaged", "released"] = "released"
+
+
+ArmConfig = Annotated[SimArmConfig | XArmConfig, Field(discriminator="kind")]
+BoardConfig = Annotated[SimBoardConfig | ArduinoBoardConfig, Field(discriminator="kind")]
+LoadCellConfig = Annotated[
+    SimLoadCellConfig | BoardAdcLoadCellConfig | SerialLoadCellConfig, Field(discriminator="kind")
+]
+CameraConfig = Annotated[SimCameraConfig | OpenCVCameraConfig, Field(discriminator="kind")]
+OutputConfig = Annotated[SimOutputConfig | XArmOutputConfig, Field(discriminator="kind")]
+
+
+class OutputsConfig(_Section):
+    valve: OutputConfig = Field(description="gripper valve: engaged = fingers closed")
+    magnet: OutputConfig = Field(description="release magnet: engaged = string held")
+
+
+# --- motion and safety ---------------------------------------------------------------
+
+
+class PoseConfig(_Section):
+    x: float
+    y: float
+    z: float
+    roll: float = 180.0
+    pitch: float = 0.0
+    yaw: float = 0.0
+
+    def to_pose(self) -> Pose:
+        return Pose(self.x, self.y, self.z, self.roll, self.pitch, self.yaw)
+
+
+class MotionConfig(_Section):
+    home: PoseConfig
+    return_speed_mm_s: float = Field(60.0, gt=0)
+    return_acceleration_mm_s2: float = Field(300.0, gt=0)
+
+
+class WorkspaceConfig(_Section):
+    x_mm: Range
+    y_mm: Range
+    z_mm: Range
+    max_speed_mm_s: float = Field(gt=0)
+    max_acceleration_mm_s2: float = Field(gt=0)
+
+    @model_validator(mode="after")
+    def _ranges(self):
+        for name in ("x_mm", "y_mm", "z_mm"):
+            _ordered(getattr(self, name), name)
+        return self
+
+    def to_workspace(self) -> Workspace:
+        return Workspace(
+            self.x_mm, self.y_mm, self.z_mm, self.max_speed_mm_s, self.max_acceleration_mm_s2
+        )
+
+
+class PullConfig(_Section):
+    dx_mm: float = -180.0
+    dy_mm: Range = (-40.0, 40.0)
+    dz_mm: Range = (-15.0, 15.0)
+    speed_mm_s: Range = (15.0, 25.0)
+    acceleration_mm_s2: float = Field(200.0, gt=0)
+
+    @model_validator(mode="after")
+    def _ranges(self):
+        for name in ("dy_mm", "dz_mm", "speed_mm_s"):
+            _ordered(getattr(self, name), name)
+        if self.speed_mm_s[0] <= 0:
+            raise ValueError("speed_mm_s must be positive")
+        return self
+
+    def to_ranges(self) -> PullRanges:
+        return PullRanges(
+            self.dx_mm, self.dy_mm, self.dz_mm, self.speed_mm_s, self.acceleration_mm_s2
+        )
+
+
+class TrialTimingConfig(_Section):
+    close_s: float = Field(0.6, ge=0, description="valve on until the pull starts")
+    post_roll_s: float = Field(0.5, ge=0, description="recording after the pull ends")
+    open_s: float = Field(0.4, ge=0, description="valve off before the return")
+
+
+class RecordingConfig(_Section):
+    compression: Literal["zstd", "lz4", "none"] = "zstd"
+    chunk_size: int = Field(1 << 20, ge=1024)
+    fsync_interval_s: float = Field(1.0, gt=0)
+
+
+class SimWorldConfig(_Section):
+    """Ranges the simulated specimen and operator are drawn from, per trial."""
+
+    tomato_diameter_mm: Range = (20.0, 35.0)
+    tomato_mass_g: Range = (8.0, 20.0)
+    static_friction: Range = (0.9, 1.3)
+    kinetic_ratio: Range = (0.7, 0.85)
+    grip_force_n: Range = (1.0, 2.4)
+    string_stiffness_n_per_mm: Range = (0.08, 0.25)
+    string_slack_mm: Range = (1.0, 6.0)
+    operator_threshold_n: Range = (1.4, 3.2)
+    operator_delay_s: Range = (0.18, 0.45)
+
+
+class RigConfig(_Section):
+    """A whole rig: its devices, motion limits and trial timing."""
+
+    name: str
+    arm: ArmConfig
+    board: BoardConfig
+    loadcell: LoadCellConfig
+    camera: CameraConfig
+    outputs: OutputsConfig
+    motion: MotionConfig
+    workspace: WorkspaceConfig
+    pull: PullConfig = PullConfig()
+    trial: TrialTimingConfig = TrialTimingConfig()
+    recording: RecordingConfig = RecordingConfig()
+    sim: SimWorldConfig = SimWorldConfig()
+
+    @property
+    def is_simulated(self) -> bool:
+        return all(
+            d.kind == "sim"
+            for d in (
+                self.arm,
+                self.board,
+                self.loadcell,
+                self.camera,
+                self.outputs.valve,
+                self.outputs.magnet,
+            )
+        )
+
+    def simulated(self) -> "RigConfig":
+        """This rig's motion, limits and timing with every device simulated."""
+        return self.model_copy(
+            update={
+                "arm": SimArmConfig(kind="sim"),
+                "board": SimBoardConfig(kind="sim", rate_hz=self.board.rate_hz),
+                "loadcell": SimLoadCellConfig(kind="sim"),
+                "camera": SimCameraConfig(kind="sim"),
+                "outputs": OutputsConfig(
+                    valve=SimOutputConfig(kind="sim", safe_state=self.outputs.valve.safe_state),
+                    magnet=SimOutputConfig(kind="sim", safe_state=self.outputs.magnet.safe_state),
+                ),
+            }
+        )
+
+
+def load_rig(path: str | Path | None) -> tuple[RigConfig, str]:
+    """Read a rig file (None: the built-in simulated rig); return it and where it came from."""
+    if path is None:
+        text = resources.files("rig").joinpath("rigs/sim.toml").read_text()
+        return parse_rig(text, BUILTIN_SIM_RIG), BUILTIN_SIM_RIG
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ConfigError(f"cannot read rig file {path}: {e.strerror}") from e
+    return parse_rig(text, str(path)), str(path)
+
+
+def parse_rig(text: str, source: str) -> RigConfig:
+    """Validate rig-file text; a ConfigError lists every problem with its key path."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{source} is not valid TOML: {e}") from e
+    try:
+        return RigConfig.model_validate(data)
+    except ValidationError as e:
+        lines = [_describe(err, data) for err in e.errors()]
+        raise ConfigError(
+            f"{source} has {len(lines)} problem{'s' * (len(lines) != 1)}:\n  " + "\n  ".join(lines)
+        ) from None
+
+
+def _describe(err: dict, data: dict) -> str:
+    loc = [str(p) for p in err["loc"] if not _is_union_tag(p, err)]
+    key = ".".join(loc) or "(top level)"
+    if err["type"] == "extra_forbidden":
+        return f"{key}: unknown key{_suggest(loc, data)}"
+    if err["type"] == "missing":
+        return f"{key}: missing; add it to the rig file (see rigs/lab.toml for an example)"
+    if err["type"] == "union_tag_invalid":
+        expected = err.get("ctx", {}).get("expected_tags", "")
+        return f"{key}.kind: unknown kind {err['input'].get('kind')!r}; use one of {expected}"
+    return f"{key}: {err['msg']} (got {err.get('input')!r})"
+
+
+def _is_union_tag(part, err) -> bool:
+    # pydantic puts the discriminator's value ("sim", "xarm") in the location path
+    return (
+        isinstance(part, str)
+        and part
+        in {
+            "sim",
+            "xarm",
+            "arduino",
+            "board_adc",
+            "serial_amplifier",
+            "opencv",
+            "xarm_controller_gpio",
+            "xarm_tool_gpio",
+        }
+        and err["type"] != "union_tag_invalid"
+    )
+
+
+def _suggest(loc: list[str], data: dict) -> str:
+    section_model = _model_at(loc[:-1], data)
+    if section_model is None:
+        return ""
+    known = list(section_model.model_fields)
+    close = difflib.get_close_matches(loc[-1], known, n=1)
+    return f" (did you mean '{close[0]}'?)" if close else f"; known keys: {', '.join(known)}"
+
+
+def _model_at(path: list[str], data: dict):
+    """The model class of the section at `path`, choosing a union member by its `kind`."""
+    model = RigConfig
+    for part in path:
+        field = model.model_fields.get(part)
+        data = data.get(part, {}) if isinstance(data, dict) else {}
+        if field is None:
+            return None
+        annotation = field.annotation
+        candidates = [
+            a
+            for a in getattr(annotation, "__args__", (annotation,))
+            if isinstance(a, type) and issubclass(a, BaseModel)
+        ]
+        kind = data.get("kind") if isinstance(data, dict) else None
+        matching = [
+            c
+            for c in candidates
+            if "kind" in c.model_fields
+            and kind in getattr(c.model_fields["kind"].annotation, "__args__", ())
+        ]
+        candidates = matching or candidates
+        if not candidates:
+            return None
+        model = candidates[0]
+    return model

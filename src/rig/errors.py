@@ -1,0 +1,36 @@
+"""The one error hierarchy of the suite; every message says what to do next."""
+
+
+class RigError(Exception):
+    """Root of every error the suite raises on purpose."""
+
+
+class ConfigError(RigError):
+    """A rig file or a command-line option is wrong."""
+
+
+class NotConnectedError(RigError):
+    """A device was used before `connect()` or after `close()`."""
+
+    def __init__(self, device: str) -> None:
+        super().__init__(f"{device} is not connected: call connect() first (or use it in a `with`)")
+        self.device = device
+
+
+class DeviceError(RigError):
+    """A device reported a fault; `code` keeps the vendor's own error code."""
+
+    def __init__(self, device: str, code: int, message: str, hint: str = "") -> None:
+        text = f"{device}: error {code}: {message}"
+        super().__init__(f"{text}. {hint}" if hint else text)
+        self.device = device
+        self.code = code
+        self.hint = hint
+
+
+class LimitError(RigError):
+    """A motion would leave the workspace or exceed a speed or acceleration cap."""
+
+
+class RecordingError(RigError):
+    """Data could not be recorded, or a recording could not be read back."""
