@@ -29,8 +29,12 @@ class SimCamera(SimStream):
     name = "simulated camera"
     features = (Feature("image", "jpeg", (720, 1280, 3), "", "gripper camera, BGR JPEG"),)
 
-    def __init__(self, world: SimWorld, width=1280, height=720, fps=30.0, jpeg_quality=85):
+    def __init__(self, world: SimWorld, width=1280, height=720, fps=30.0, jpeg_quality=85,
+                 cache_frames: bool = True):
         super().__init__(world, fps)
+        # A scene that has not changed renders to the same bytes: while the fruit holds
+        # still between the fingers, frames are reused instead of re-encoded.
+        self.cache_frames = cache_frames
         self.width, self.height, self.quality = width, height, jpeg_quality
         self.features = (Feature("image", "jpeg", (height, width, 3), "", "gripper camera"),)
         self._background = _background(width, height)
@@ -43,7 +47,7 @@ class SimCamera(SimStream):
             key = (None, round(closing, 2))
         else:
             key = (g.specimen.diameter_mm, round(g.u_mm, 1), round(closing, 2))
-        jpeg = self._cache.get(key)
+        jpeg = self._cache.get(key) if self.cache_frames else None
         if jpeg is None:
             jpeg = self._render(key)
             if len(self._cache) > 4096:
