@@ -28,3 +28,9 @@ def slip_session(tmp_path_factory):
 @pytest.fixture(scope="session")
 def pick_session(tmp_path_factory):
     return record_session(tmp_path_factory.mktemp("pick"), "pick", 5, 7)
+
+
+@pytest.fixture(autouse=True)
+def wide_terminal(monkeypatch):
+    """rich wraps at the terminal width; tests read whole lines."""
+    monkeypatch.setenv("COLUMNS", "200")

@@ -80,3 +80,13 @@ def _decode_image(schema, data: bytes) -> bytes:
 
 def open_trial(path: Path) -> TrialFile:
     return TrialFile(path)
+
+
+def topic_timing(path: Path) -> dict[str, tuple[int, int]]:
+    """First and last log time per topic, without decoding any payload."""
+    out: dict[str, tuple[int, int]] = {}
+    with open(path, "rb") as f:
+        for _schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            first, last = out.get(channel.topic, (message.log_time, message.log_time))
+            out[channel.topic] = (min(first, message.log_time), max(last, message.log_time))
+    return out

@@ -98,7 +98,8 @@ class TrialRecorder:
         self._fsync_interval = fsync_interval_s
         self._block = block_when_full
         self._cond = threading.Condition()
-        self._flush_requested = False
+        self._flush_requested = 0  # generation numbers: requested vs. done
+        self._flush_done = 0
         self._closing = False
         self._error: BaseException | None = None
         self._thread: threading.Thread | None = None
@@ -131,11 +132,18 @@ class TrialRecorder:
             q.items.append(sample)
             self._cond.notify_all()
 
-    def flush(self) -> None:
-        """Ask the writer to flush and fsync now (a phase change)."""
+    def flush(self, wait: bool = True) -> None:
+        """Flush and fsync everything queued so far (a phase change).
+
+        With `wait`, returns once it is on disk: a crash from then on loses nothing before it.
+        """
         with self._cond:
-            self._flush_requested = True
+            self._flush_requested += 1
+            generation = self._flush_requested
             self._cond.notify_all()
+            while wait and self._flush_done < generation and self._error is None:
+                self._cond.wait(0.1)
+            self._raise_if_failed()
 
     def finish(self, outcome: dict[str, str]) -> RecorderStats:
         """Drain, write `outcome` metadata and the summary, fsync, rename; return the stats."""
@@ -180,7 +188,7 @@ class TrialRecorder:
                 with self._cond:
                     while (
                         not self._closing
-                        and not self._flush_requested
+                        and self._flush_requested == self._flush_done
                         and not any(q.items for q in self._queues.values())
                     ):
                         self._cond.wait(self._fsync_interval)
@@ -190,7 +198,6 @@ class TrialRecorder:
                     for q, _ in batches:
                         q.items.clear()
                     closing, flush = self._closing, self._flush_requested
-                    self._flush_requested = False
                     self._cond.notify_all()
                 for q, items in batches:
                     self._write(writer, q, items)
@@ -206,10 +213,16 @@ class TrialRecorder:
                     os.fsync(self._file.fileno())
                     self._bytes = self._file.tell()
                     self._file.close()
+                    with self._cond:
+                        self._flush_done = flush
+                        self._cond.notify_all()
                     return
-                if flush or now - last_sync >= self._fsync_interval:
+                if flush != self._flush_done or now - last_sync >= self._fsync_interval:
                     self._sync(writer)
                     last_sync = now
+                    with self._cond:
+                        self._flush_done = flush
+                        self._cond.notify_all()
         except BaseException as e:  # stored and re-raised to the runner on its next call
             with self._cond:
                 self._error = e

@@ -21,6 +21,7 @@ GYRO_NOISE_COUNTS = 2.7
 ADC_NOISE_COUNTS = 0.8
 FINGER_BENDING_N_PER_RAD = 40.0
 FINGER_CLOSE_RAD = 0.08
+FINGER_SETTLE_S = 0.015  # the finger's own lag behind the force it carries
 # vibration of the compliant fingers while the fruit slides (stick-slip)
 RESONANCE_HZ = 28.0
 RESONANCE_POLE = 0.86
@@ -90,7 +91,8 @@ class SimSensorBoard(SimStream):
 
         # rigid motion and gravity (the tool frame is parallel to the base frame)
         a_arm = w.gripper_accel / 1000.0
-        theta = carried / FINGER_BENDING_N_PER_RAD
+        bent = carried / FINGER_BENDING_N_PER_RAD
+        theta = self._theta + (bent - self._theta) * (1 - math.exp(-dt / FINGER_SETTLE_S))
         phi = pressure * FINGER_CLOSE_RAD
         theta_rate, phi_rate = (theta - self._theta) / dt, (phi - self._phi) / dt
         self._theta, self._phi = theta, phi

@@ -29,8 +29,15 @@ class SimCamera(SimStream):
     name = "simulated camera"
     features = (Feature("image", "jpeg", (720, 1280, 3), "", "gripper camera, BGR JPEG"),)
 
-    def __init__(self, world: SimWorld, width=1280, height=720, fps=30.0, jpeg_quality=85,
-                 cache_frames: bool = True):
+    def __init__(
+        self,
+        world: SimWorld,
+        width=1280,
+        height=720,
+        fps=30.0,
+        jpeg_quality=85,
+        cache_frames: bool = True,
+    ):
         super().__init__(world, fps)
         # A scene that has not changed renders to the same bytes: while the fruit holds
         # still between the fingers, frames are reused instead of re-encoded.
