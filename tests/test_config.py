@@ -114,7 +114,7 @@ def test_a_file_with_several_mistakes_lists_every_one_with_its_key_and_a_hint(tm
         for p in problems
     )
     assert any(
-        p.startswith("workspace") and "y_mm must be [low, high]" in p and "[120.0, -120.0]" in p
+        p.startswith("workspace.y_mm: ") and "must be [low, high], got [120.0, -120.0]" in p
         for p in problems
     )
 
@@ -161,16 +161,10 @@ def test_a_reversed_pull_range_is_rejected(tmp_path):
     text = LAB_RIG.read_text().replace("dy_mm = [-40.0, 40.0]", "dy_mm = [40.0, -40.0]")
     problems = problems_of(text, tmp_path)
     assert len(problems) == 1
-    assert problems[0].startswith("pull")
-    assert "dy_mm must be [low, high], got [40.0, -40.0]" in problems[0]
+    assert problems[0].startswith("pull.dy_mm: ")
+    assert "must be [low, high], got [40.0, -40.0]" in problems[0]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: a reversed range is reported against its section ('workspace: Value error, "
-    "y_mm must be ...') rather than its key path 'workspace.y_mm', and the line dumps the "
-    "whole section's values",
-)
 def test_a_reversed_range_is_reported_at_its_own_key_path(tmp_path):
     text = LAB_RIG.read_text().replace("y_mm = [-120.0, 120.0]", "y_mm = [120.0, -120.0]")
     problems = problems_of(text, tmp_path)
@@ -179,12 +173,6 @@ def test_a_reversed_range_is_reported_at_its_own_key_path(tmp_path):
     assert "max_speed_mm_s" not in problems[0]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: rig.config._is_union_tag drops every location part equal to a backend kind, "
-    "and the top-level [sim] section is named 'sim': a typo in [sim] is reported as a "
-    "top-level key with the top-level known keys instead of 'sim.<key>' and a did-you-mean",
-)
 def test_a_misspelt_key_in_the_sim_section_keeps_its_section(tmp_path):
     text = LAB_RIG.read_text() + "\n[sim]\ntomato_diamter_mm = [20.0, 30.0]\n"
     problems = problems_of(text, tmp_path)

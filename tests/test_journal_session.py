@@ -71,12 +71,6 @@ def test_a_torn_last_line_is_skipped(tmp_path):
     assert [e["kind"] for e in journal.entries()] == ["trial_started", "trial_finished"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: Journal.append does not start a new line after a torn last line, so the "
-    "first entry written after a crash (e.g. `rig recover`'s trial_recovered) is glued "
-    "onto the torn line and entries() silently drops it",
-)
 def test_an_entry_appended_after_a_torn_line_is_kept(tmp_path):
     journal = Journal(tmp_path / "journal.jsonl")
     journal.append("trial_started", trial=1)

@@ -16,8 +16,11 @@ class Journal:
         entry = {"time": datetime.now(UTC).isoformat(timespec="milliseconds"), "kind": kind}
         entry.update(fields)
         line = json.dumps(entry, sort_keys=False) + "\n"
-        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        fd = os.open(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o644)
         try:
+            size = os.fstat(fd).st_size
+            if size and os.pread(fd, 1, size - 1) != b"\n":
+                line = "\n" + line  # a crash tore the last line: never glue onto it
             os.write(fd, line.encode())
             os.fsync(fd)
         finally:

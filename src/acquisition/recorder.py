@@ -147,6 +147,8 @@ class TrialRecorder:
 
     def finish(self, outcome: dict[str, str]) -> RecorderStats:
         """Drain, write `outcome` metadata and the summary, fsync, rename; return the stats."""
+        if self._thread is None or self._closing:
+            raise RecordingError(f"{self.path.name}: finish() needs a started, unfinished recorder")
         with self._cond:
             self._outcome = outcome
             self._closing = True

@@ -49,8 +49,10 @@ class HeadlessProgress:
 def summary_table(results: list[TrialResult]) -> Table:
     """One row per trial and a totals row: what the session recorded."""
     table = Table(title="session summary")
-    for col in ("trial", "status", "outcome", "slip", "duration s", "messages", "dropped", "gaps"):
-        table.add_column(col, justify="right" if col not in ("status", "outcome") else "left")
+    for col in ("trial", "status", "outcome", "slip", "seconds", "messages", "dropped", "gaps"):
+        table.add_column(
+            col, justify="left" if col in ("status", "outcome") else "right", no_wrap=True
+        )
     for r in results:
         table.add_row(
             str(r.index),

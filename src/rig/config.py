@@ -10,7 +10,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from rig.errors import ConfigError
 from trajectories import Pose, PullRanges, Workspace
@@ -22,13 +22,13 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-Range = tuple[float, float]
-
-
-def _ordered(value: Range, name: str) -> Range:
+def _ordered(value: tuple[float, float]) -> tuple[float, float]:
     if value[0] > value[1]:
-        raise ValueError(f"{name} must be [low, high], got {list(value)}")
+        raise ValueError(f"must be [low, high], got {list(value)}")
     return value
+
+
+Range = Annotated[tuple[float, float], AfterValidator(_ordered)]
 
 
 # --- devices -------------------------------------------------------------------------
@@ -148,12 +148,6 @@ class WorkspaceConfig(_Section):
     max_speed_mm_s: float = Field(gt=0)
     max_acceleration_mm_s2: float = Field(gt=0)
 
-    @model_validator(mode="after")
-    def _ranges(self):
-        for name in ("x_mm", "y_mm", "z_mm"):
-            _ordered(getattr(self, name), name)
-        return self
-
     def to_workspace(self) -> Workspace:
         return Workspace(
             self.x_mm, self.y_mm, self.z_mm, self.max_speed_mm_s, self.max_acceleration_mm_s2
@@ -167,13 +161,12 @@ class PullConfig(_Section):
     speed_mm_s: Range = (15.0, 25.0)
     acceleration_mm_s2: float = Field(200.0, gt=0)
 
-    @model_validator(mode="after")
-    def _ranges(self):
-        for name in ("dy_mm", "dz_mm", "speed_mm_s"):
-            _ordered(getattr(self, name), name)
-        if self.speed_mm_s[0] <= 0:
-            raise ValueError("speed_mm_s must be positive")
-        return self
+    @field_validator("speed_mm_s")
+    @classmethod
+    def _positive(cls, value):
+        if value[0] <= 0:
+            raise ValueError("speeds must be positive")
+        return value
 
     def to_ranges(self) -> PullRanges:
         return PullRanges(
@@ -200,8 +193,8 @@ class SimWorldConfig(_Section):
     tomato_mass_g: Range = (8.0, 20.0)
     static_friction: Range = (0.9, 1.3)
     kinetic_ratio: Range = (0.7, 0.85)
-    grip_force_n: Range = (1.0, 2.4)
-    string_stiffness_n_per_mm: Range = (0.08, 0.25)
+    grip_force_n: Range = (1.0, 2.8)
+    string_stiffness_n_per_mm: Range = (0.03, 0.22)
     string_slack_mm: Range = (1.0, 6.0)
     operator_threshold_n: Range = (1.4, 3.2)
     operator_delay_s: Range = (0.18, 0.45)
@@ -282,7 +275,7 @@ def parse_rig(text: str, source: str) -> RigConfig:
 
 
 def _describe(err: dict, data: dict) -> str:
-    loc = [str(p) for p in err["loc"] if not _is_union_tag(p, err)]
+    loc = _location(err)
     key = ".".join(loc) or "(top level)"
     if err["type"] == "extra_forbidden":
         return f"{key}: unknown key{_suggest(loc, data)}"
@@ -291,26 +284,21 @@ def _describe(err: dict, data: dict) -> str:
     if err["type"] == "union_tag_invalid":
         expected = err.get("ctx", {}).get("expected_tags", "")
         return f"{key}.kind: unknown kind {err['input'].get('kind')!r}; use one of {expected}"
+    if err["type"] == "value_error":
+        return f"{key}: {err['msg'].removeprefix('Value error, ')}"
     return f"{key}: {err['msg']} (got {err.get('input')!r})"
 
 
-def _is_union_tag(part, err) -> bool:
-    # pydantic puts the discriminator's value ("sim", "xarm") in the location path
-    return (
-        isinstance(part, str)
-        and part
-        in {
-            "sim",
-            "xarm",
-            "arduino",
-            "board_adc",
-            "serial_amplifier",
-            "opencv",
-            "xarm_controller_gpio",
-            "xarm_tool_gpio",
-        }
-        and err["type"] != "union_tag_invalid"
-    )
+_UNION_FIELDS = {"arm", "board", "loadcell", "camera", "valve", "magnet"}
+
+
+def _location(err: dict) -> list[str]:
+    """The key path of an error, without the discriminator values pydantic inserts."""
+    loc = [str(p) for p in err["loc"]]
+    if err["type"] == "union_tag_invalid":
+        return loc
+    # pydantic puts the chosen union member's tag ("sim", "xarm") after the section name
+    return [p for i, p in enumerate(loc) if not (i > 0 and loc[i - 1] in _UNION_FIELDS)]
 
 
 def _suggest(loc: list[str], data: dict) -> str:
