@@ -12,8 +12,9 @@ from trajectories import plan_line
 @pytest.fixture
 def rig():
     config, _ = load_rig(None)
-    from rig.sim import draw_specimens
     import numpy as np
+
+    from rig.sim import draw_specimens
 
     specimens = draw_specimens(np.random.default_rng(0), config.sim, 1)
     return build_rig(config, seed=0, specimens=specimens)
