@@ -40,7 +40,7 @@ def json_channel(topic: str, model: type[BaseModel], features=(), rate_hz=None) 
         schema_encoding="jsonschema",
         schema_data=json.dumps(schema, sort_keys=True).encode(),
         message_encoding="json",
-        encode=lambda payload, _t: serializer.to_json(payload),
+        encode=lambda payload, _t: serializer.to_json(payload, exclude_none=True),
         metadata=metadata,
     )
 

@@ -29,6 +29,8 @@ class BoardReading(_Payload):
     tension: int
     tactile: int
     flags: int = 0
+    # raw count of a bridge ADC on the board, where the load cell is digitised there
+    loadcell_counts: int | None = None
 
 
 class ForceReading(_Payload):
