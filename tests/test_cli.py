@@ -193,3 +193,13 @@ def test_inspect_prints_rates_per_topic(tmp_path, capsys):
     assert "150.00" in board
     assert main(["inspect", str(tmp_path)]) == 2
     assert "is not a session folder" in capsys.readouterr().out
+
+
+def test_check_reports_every_device_of_the_simulated_rig(capsys):
+    assert main(["check"]) == 0
+    out = capsys.readouterr().out
+    for device in ("arm", "valve", "magnet", "board", "loadcell", "camera"):
+        assert any(
+            line.split("│")[1].strip() == device for line in out.splitlines() if line.count("│") > 3
+        )
+    assert "150.0 Hz achieved" in out and "every device answered" in out

@@ -67,6 +67,15 @@ def _parser() -> argparse.ArgumentParser:
     inspect.add_argument("session", type=Path)
     inspect.set_defaults(handler=_inspect)
 
+    check = sub.add_parser(
+        "check",
+        help="preflight: connect to every device and report",
+        description="Connect to every device of the rig file, print one row "
+        "each, exit non-zero if any failed.",
+    )
+    check.add_argument("--rig", type=Path, help="rig file (default: the built-in simulated rig)")
+    check.set_defaults(handler=_check)
+
     recover = sub.add_parser("recover", help="rebuild readable files from crashed .partial trials")
     recover.add_argument("session", type=Path)
     recover.set_defaults(handler=_recover)
@@ -91,6 +100,12 @@ def _inspect(args, console: Console) -> int:
     from rig.commands.inspect import inspect_command
 
     return inspect_command(args.session, console)
+
+
+def _check(args, console: Console) -> int:
+    from rig.commands.check import check_command
+
+    return check_command(args, console)
 
 
 def _recover(args, console: Console) -> int:

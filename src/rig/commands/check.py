@@ -1,0 +1,83 @@
+"""`rig check`: connect to every device of a rig and say what was found, one row each."""
+
+import time
+
+from rich.console import Console
+from rich.table import Table
+
+from rig.config import load_rig
+from rig.errors import RigError
+from rig.factory import build_rig
+
+HINTS = {
+    "arm": "is the controller on and reachable (ping its IP), is the E-stop released?",
+    "valve": "the valve is wired to the arm controller's IO: check the arm first",
+    "magnet": "the magnet is wired to the arm controller's IO: check the arm first",
+    "board": "is the Arduino plugged in (ls /dev/serial/by-id), is another program using it?",
+    "loadcell": "is the amplifier powered and on the port the rig file names?",
+    "camera": "is the camera plugged in (v4l2-ctl --list-devices), is another program using it?",
+}
+LISTEN_S = 1.0
+
+
+def check_command(args, console: Console) -> int:
+    config, source = load_rig(args.rig)
+    console.print(f"rig: {source}")
+    rig = build_rig(config, seed=0)
+    table = Table(title=f"rig check: {config.name}")
+    for col in ("device", "kind", "status", "found / what to do"):
+        table.add_column(col, overflow="fold")
+    kinds = {
+        "arm": config.arm.kind,
+        "valve": config.outputs.valve.kind,
+        "magnet": config.outputs.magnet.kind,
+        "board": config.board.kind,
+        "loadcell": config.loadcell.kind,
+        "camera": config.camera.kind,
+    }
+    failed = 0
+    connected = []
+    for name, device in rig.devices().items():
+        try:
+            device.connect()
+            connected.append(device)
+            table.add_row(name, kinds[name], "[green]ok[/]", _describe(rig, name, device))
+        except (RigError, OSError) as e:
+            failed += 1
+            table.add_row(name, kinds[name], "[red]failed[/]", f"{e}\n→ {HINTS[name]}")
+    for problem in rig.close():
+        console.print(f"[yellow]warning:[/] {problem}")
+    console.print(table)
+    if failed:
+        console.print(f"{failed} device{'s' * (failed != 1)} failed: fix them before `rig run`")
+        return 1
+    console.print("every device answered")
+    return 0
+
+
+def _describe(rig, name: str, device) -> str:
+    describe = getattr(device, "describe", None)
+    found = describe() if describe is not None else type(device).__name__
+    if hasattr(device, "subscribe") and hasattr(device, "rate_hz"):
+        found += f"; {_measure_rate(rig, device)}"
+    return found
+
+
+def _measure_rate(rig, stream) -> str:
+    """Listen for a second and report the achieved rate and the last value."""
+    times: list[int] = []
+    last = []
+    unsubscribe = stream.subscribe(
+        lambda s: (times.append(s.log_time_ns), last[:1].clear(), last.append(s.payload))
+    )
+    end = rig.clock.now_ns() + int(LISTEN_S * 1e9)
+    deadline = time.monotonic() + 5 * LISTEN_S
+    while rig.clock.now_ns() < end and time.monotonic() < deadline:
+        rig.clock.sleep_until(min(end, rig.clock.now_ns() + 10_000_000))
+    unsubscribe()
+    if len(times) < 2:
+        return "no samples in 1 s"
+    rate = (len(times) - 1) / ((times[-1] - times[0]) / 1e9)
+    value = getattr(last[-1], "force_n", None) if last else None
+    reading = f", reading {value:.3f} N" if value is not None else ""
+    return f"{rate:.1f} Hz achieved (nominal {stream.rate_hz:g}){reading}"
