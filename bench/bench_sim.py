@@ -1,0 +1,253 @@
+"""How many times faster than real time the simulated rig runs, camera at full size.
+
+Runs `--trials` trials of the `slip` protocol and of the `pick` protocol on the built-in
+simulated rig (`rig.config.load_rig(None)`: camera 1280x720 JPEG at 30 fps), each with a
+fixed seed into a temporary session folder, exactly as `rig run` does but with the runner
+in the main thread: `prepare_run`, `rig.connect()`, `runner.run()`, `rig.close()`.
+
+Every protocol is measured twice in the same run:
+
+* cache on  - the default: the simulated camera reuses the JPEG bytes of a scene that has
+  not changed since it was last rendered;
+* cache off - `rig.camera.cache_frames = False`: every frame is rendered and re-encoded.
+
+For each it reports the wall seconds of the run (connect .. close; `prepare_run`, which
+draws and plans the schedule, is timed separately; an untimed one-trial warm-up run goes
+first so that lazy imports are not counted), the simulated seconds (the session
+clock at the end; it starts at 0), the recorded seconds (the sum of the trials'
+`duration_s`), simulated/wall and recorded/wall ("x real time"), and the wall time a
+50-trial session would take, extrapolated per trial (for the README's main job, `rig run
+--protocol slip --n 50`, from the slip runs). Target: >= 10x real time
+(simulated seconds per wall second) with the camera at full size.
+
+Run from the repository root:
+
+    .venv/bin/python bench/bench_sim.py [--trials 10] [--seed 7]
+
+It prints a table and writes bench/results/sim.json.
+"""
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import tempfile
+import time
+from collections import Counter
+from datetime import UTC, datetime
+from pathlib import Path
+
+from rig.commands.run import prepare_run
+from rig.config import load_rig
+
+RESULTS = Path(__file__).resolve().parent / "results"
+PROTOCOLS = ("slip", "pick")
+SESSION_TRIALS = 50  # the size of session the extrapolation is for
+TARGET_X_REALTIME = 10.0
+
+
+def machine() -> dict:
+    model = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            cwd=Path(__file__).parent,
+            timeout=5,
+        ).stdout.strip()
+    except (OSError, subprocess.TimeoutExpired):
+        commit = "unknown"
+    return {
+        "nproc": os.cpu_count(),
+        "cpu": model,
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "git_commit": commit or "unknown",
+    }
+
+
+def run_once(protocol: str, trials: int, seed: int, cache_frames: bool) -> dict:
+    """One session of `trials` trials; returns its timings and counts."""
+    config, source = load_rig(None)
+    cam = config.camera
+    with tempfile.TemporaryDirectory(prefix="bench-sim-") as tmp:
+        t0 = time.perf_counter()
+        prepared = prepare_run(config, source, "", protocol, trials, seed, Path(tmp))
+        prepare_s = time.perf_counter() - t0
+        rig = prepared.rig
+        camera = rig.camera
+        assert (camera.width, camera.height) == (1280, 720), "the camera must be at full size"
+        camera.cache_frames = cache_frames
+        # Count real renders (JPEG encodes) without changing what the camera does.
+        render, renders = camera._render, [0]
+
+        def counting_render(key):
+            renders[0] += 1
+            return render(key)
+
+        camera._render = counting_render
+        t1 = time.perf_counter()
+        rig.connect()
+        try:
+            results = prepared.runner.run()
+        finally:
+            problems = rig.close()
+        wall_s = time.perf_counter() - t1
+        simulated_s = rig.clock.now_ns() / 1e9
+    recorded_s = sum(r.duration_s for r in results)
+    frames = sum(r.stats.messages.get("/camera/image", 0) for r in results)
+    messages = sum(sum(r.stats.messages.values()) for r in results)
+    dropped = sum(sum(r.stats.dropped.values()) for r in results)
+    per_trial_s = (prepare_s + wall_s) / trials
+    return {
+        "protocol": protocol,
+        "cache_frames": cache_frames,
+        "trials": trials,
+        "completed": sum(r.status == "complete" for r in results),
+        # the outcome mix matters: a scene that holds still (fruit seated, or gone) is cached
+        "outcomes": dict(Counter(r.result for r in results)),
+        "seed": seed,
+        "camera": f"{cam.width}x{cam.height} JPEG q{cam.jpeg_quality} at {cam.fps:g} fps",
+        "prepare_s": round(prepare_s, 3),
+        "wall_s": round(wall_s, 3),
+        "simulated_s": round(simulated_s, 3),
+        "recorded_s": round(recorded_s, 3),
+        "x_realtime_simulated": round(simulated_s / wall_s, 2),
+        "x_realtime_recorded": round(recorded_s / wall_s, 2),
+        "frames": frames,
+        "frames_rendered": renders[0],
+        "messages": messages,
+        "dropped": dropped,
+        "problems": problems,
+        f"extrapolated_{SESSION_TRIALS}_trials_wall_s": round(per_trial_s * SESSION_TRIALS, 1),
+        f"extrapolated_{SESSION_TRIALS}_trials_simulated_s": round(
+            simulated_s / trials * SESSION_TRIALS, 1
+        ),
+    }
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--trials", type=int, default=10, help="trials per protocol (default 10)")
+    p.add_argument("--seed", type=int, default=7, help="session seed (default 7)")
+    args = p.parse_args(argv)
+    if args.trials < 1:
+        p.error("--trials must be at least 1")
+
+    # Warm-up, not reported: the first prepare_run pays for lazy imports (toppra, cv2, ...).
+    run_once(PROTOCOLS[0], 1, args.seed, True)
+    runs = []
+    # Alternate the order so that a slow patch of a noisy machine does not favour one mode.
+    for i, protocol in enumerate(PROTOCOLS):
+        order = (True, False) if i % 2 == 0 else (False, True)
+        for cache in order:
+            r = run_once(protocol, args.trials, args.seed, cache)
+            runs.append(r)
+            print(
+                f"  {protocol:4} cache {'on ' if cache else 'off'}: {r['wall_s']:.2f} s wall, "
+                f"{r['x_realtime_simulated']:.1f}x real time, outcomes {r['outcomes']}",
+                flush=True,
+            )
+
+    totals = {}
+    for cache in (True, False):
+        rs = [r for r in runs if r["cache_frames"] is cache]
+        wall = sum(r["wall_s"] for r in rs)
+        prep = sum(r["prepare_s"] for r in rs)
+        sim = sum(r["simulated_s"] for r in rs)
+        rec = sum(r["recorded_s"] for r in rs)
+        trials = sum(r["trials"] for r in rs)
+        slip = [r for r in rs if r["protocol"] == "slip"]
+        x = sim / wall
+        totals["cache_on" if cache else "cache_off"] = {
+            "trials": trials,
+            "prepare_s": round(prep, 3),
+            "wall_s": round(wall, 3),
+            "simulated_s": round(sim, 3),
+            "recorded_s": round(rec, 3),
+            "x_realtime_simulated": round(x, 2),
+            "x_realtime_recorded": round(rec / wall, 2),
+            "frames": sum(r["frames"] for r in rs),
+            "frames_rendered": sum(r["frames_rendered"] for r in rs),
+            f"extrapolated_{SESSION_TRIALS}_trials_wall_s": round(
+                (prep + wall) / trials * SESSION_TRIALS, 1
+            ),
+            # the README's main job, `rig run --protocol slip --n 50`, from the slip runs
+            "readme_slip_50_trials_wall_s": round(
+                sum(r["prepare_s"] + r["wall_s"] for r in slip)
+                / sum(r["trials"] for r in slip)
+                * SESSION_TRIALS,
+                1,
+            ),
+            "target_x_realtime": TARGET_X_REALTIME,
+            "meets_target": x >= TARGET_X_REALTIME,
+        }
+    on, off = totals["cache_on"], totals["cache_off"]
+    ratio_off_on = round(off["wall_s"] / on["wall_s"], 2)
+
+    header = (
+        f"{'protocol':8} {'cache':5} {'wall s':>7} {'sim s':>7} {'rec s':>7} "
+        f"{'sim/wall':>8} {'rec/wall':>8} {'frames':>7} {'encoded':>7} {'50 trials':>9}"
+    )
+    print()
+    print(header)
+    print("-" * len(header))
+    for r in runs:
+        print(
+            f"{r['protocol']:8} {'on' if r['cache_frames'] else 'off':5} {r['wall_s']:7.2f} "
+            f"{r['simulated_s']:7.1f} {r['recorded_s']:7.1f} {r['x_realtime_simulated']:7.1f}x "
+            f"{r['x_realtime_recorded']:7.1f}x {r['frames']:7d} {r['frames_rendered']:7d} "
+            f"{r[f'extrapolated_{SESSION_TRIALS}_trials_wall_s']:8.0f}s"
+        )
+    for name, t in totals.items():
+        print(
+            f"{'all':8} {name[6:]:5} {t['wall_s']:7.2f} {t['simulated_s']:7.1f} "
+            f"{t['recorded_s']:7.1f} {t['x_realtime_simulated']:7.1f}x "
+            f"{t['x_realtime_recorded']:7.1f}x {t['frames']:7d} {t['frames_rendered']:7d} "
+            f"{t[f'extrapolated_{SESSION_TRIALS}_trials_wall_s']:8.0f}s"
+        )
+    print()
+    print(
+        "50 trials = wall time (prepare + run) per trial x 50; 'encoded' = frames really "
+        "rendered and JPEG-encoded"
+    )
+    print(f"cache off / cache on wall time: {ratio_off_on:.2f}x")
+    print(
+        f"README's `rig run --protocol slip --n {SESSION_TRIALS}`, extrapolated: "
+        f"{on['readme_slip_50_trials_wall_s']:.0f} s (cache on), "
+        f"{off['readme_slip_50_trials_wall_s']:.0f} s (cache off)"
+    )
+    for name, t in totals.items():
+        verdict = "meets" if t["meets_target"] else "MISSES"
+        print(
+            f"{name.replace('_', ' ')}: {t['x_realtime_simulated']:.1f}x real time "
+            f"{verdict} the >= {TARGET_X_REALTIME:g}x target"
+        )
+
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    out = RESULTS / "sim.json"
+    record = {
+        "benchmark": "bench_sim",
+        "machine": machine(),
+        "args": {"trials": args.trials, "seed": args.seed},
+        "runs": runs,
+        "totals": totals,
+        "wall_ratio_cache_off_over_on": ratio_off_on,
+    }
+    out.write_text(json.dumps(record, indent=2) + "\n")
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
