@@ -8,6 +8,7 @@ then finished, fsynced and renamed.
 
 import hashlib
 import os
+import queue
 import threading
 import time
 from collections import deque
@@ -39,6 +40,37 @@ class RecorderStats:
     last_ns: dict[str, int] = field(default_factory=dict)
     sha256: str = ""
     bytes: int = 0
+
+
+class _HashingFile:
+    """A file that hashes what is written to it, on a helper thread.
+
+    Re-reading a finished trial to hash it cost as much as a tenth of the recorder's
+    time; hashlib releases the GIL on large buffers, so the hash runs on the other core.
+    """
+
+    def __init__(self, f) -> None:
+        self._f = f
+        self._blocks: queue.SimpleQueue = queue.SimpleQueue()
+        self._sha = hashlib.sha256()
+        self._thread = threading.Thread(target=self._run, name="recorder sha256", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while (block := self._blocks.get()) is not None:
+            self._sha.update(block)
+
+    def write(self, data) -> int:
+        self._blocks.put(bytes(data))
+        return self._f.write(data)
+
+    def hexdigest(self) -> str:
+        self._blocks.put(None)
+        self._thread.join()
+        return self._sha.hexdigest()
+
+    def __getattr__(self, name):
+        return getattr(self._f, name)
 
 
 class _TopicQueue:
@@ -108,7 +140,7 @@ class TrialRecorder:
     # --- producer side ---------------------------------------------------------------
 
     def start(self) -> "TrialRecorder":
-        self._file = open(self.partial_path, "xb")  # noqa: SIM115 - closed by the writer thread
+        self._file = _HashingFile(open(self.partial_path, "xb"))  # noqa: SIM115 - writer closes it
         self._thread = threading.Thread(
             target=self._run, name=f"recorder {self.path.name}", daemon=True
         )
@@ -215,6 +247,7 @@ class TrialRecorder:
                     os.fsync(self._file.fileno())
                     self._bytes = self._file.tell()
                     self._file.close()
+                    self._sha256 = self._file.hexdigest()
                     with self._cond:
                         self._flush_done = flush
                         self._cond.notify_all()
@@ -231,6 +264,7 @@ class TrialRecorder:
                 self._cond.notify_all()
             if self._file is not None and not self._file.closed:
                 self._file.close()
+                self._file.hexdigest()  # ends the hashing thread
 
     def _write(self, writer: Writer, q: _TopicQueue, items: list[Sample]) -> None:
         encode, cid = q.spec.encode, q.channel_id
@@ -260,17 +294,13 @@ class TrialRecorder:
         return out
 
     def _stats(self) -> RecorderStats:
-        digest = hashlib.sha256()
-        with open(self.path, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                digest.update(block)
         return RecorderStats(
             path=self.path,
             messages={t: q.written for t, q in self._queues.items()},
             dropped={t: q.dropped for t, q in self._queues.items()},
             first_ns={t: q.first_ns for t, q in self._queues.items() if q.first_ns is not None},
             last_ns={t: q.last_ns for t, q in self._queues.items() if q.last_ns is not None},
-            sha256=digest.hexdigest(),
+            sha256=self._sha256,
             bytes=self._bytes,
         )
 

@@ -181,7 +181,9 @@ class TrialTimingConfig(_Section):
 
 
 class RecordingConfig(_Section):
-    compression: Literal["zstd", "lz4", "none"] = "zstd"
+    # lz4 by default: camera JPEGs barely compress (zstd saved 4 % of a trial's bytes for
+    # a third more recorder time, docs/benchmarks.md); the JSON sensor channels still shrink
+    compression: Literal["zstd", "lz4", "none"] = "lz4"
     chunk_size: int = Field(1 << 20, ge=1024)
     fsync_interval_s: float = Field(1.0, gt=0)
 
@@ -200,6 +202,25 @@ class SimWorldConfig(_Section):
     operator_delay_s: Range = (0.18, 0.45)
 
 
+class QaConfig(_Section):
+    """The quality gate at the end of each trial, and the watchdog while it records."""
+
+    min_rate_fraction: float = Field(
+        0.97, gt=0, le=1, description="achieved / nominal rate each stream must reach"
+    )
+    min_camera_fps_fraction: float = Field(
+        0.9, gt=0, le=1, description="achieved / nominal camera frame rate"
+    )
+    max_sequence_gaps: int = Field(0, ge=0, description="sensor-board sequence gaps per trial")
+    max_dropped: int = Field(0, ge=0, description="messages the recorder dropped per trial")
+    stall_timeout_s: float = Field(
+        1.0, gt=0, description="a stream silent this long while recording is a fault"
+    )
+    min_free_disk_mb: float = Field(
+        200.0, ge=0, description="no trial starts with less free space than this"
+    )
+
+
 class RigConfig(_Section):
     """A whole rig: its devices, motion limits and trial timing."""
 
@@ -215,6 +236,7 @@ class RigConfig(_Section):
     trial: TrialTimingConfig = TrialTimingConfig()
     recording: RecordingConfig = RecordingConfig()
     sim: SimWorldConfig = SimWorldConfig()
+    qa: QaConfig = QaConfig()
 
     @property
     def is_simulated(self) -> bool:
