@@ -36,7 +36,6 @@ simulator's own noiseless frames are about 28 KB). `--dir` picks the folder for 
 
 import argparse
 import gc
-import hashlib
 import json
 import os
 import platform
@@ -289,16 +288,6 @@ def run_recorder(path: Path, samples: list[Sample], compression: str) -> dict:
     }
 
 
-def time_sha256(path: Path) -> float:
-    """What the recorder's finish() spends hashing the finished file, timed on its own."""
-    t0 = time.perf_counter()
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return time.perf_counter() - t0
-
-
 def check_file(path: Path, expected: int) -> None:
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
@@ -398,8 +387,6 @@ def main(argv=None) -> int:
                     r = fn(path, samples, compression)
                     if k == 0:
                         check_file(path, info["messages"])
-                        if name == "recorder":
-                            sha256_s = time_sha256(path)
                     path.unlink()
                     runs[name].append(r)
                     print(f"  {compression:4} {name}: {r['wall_s']:.3f} s", flush=True)
@@ -416,11 +403,6 @@ def main(argv=None) -> int:
                 "ratio_recorder_over_baseline": round(ratio, 3),
                 "ratio_per_round": [round(x, 3) for x in pairs],
                 "ratio_per_round_median": round(statistics.median(pairs), 3),
-                "sha256_of_file_s": round(sha256_s, 4),
-                # an estimate, not a measurement: the recorder's median less the hash, timed apart
-                "ratio_excluding_sha256_estimate": round(
-                    base["wall_s_median"] / (rec["wall_s_median"] - sha256_s), 3
-                ),
                 "meets_x_realtime_target": rec["x_realtime"] >= TARGET_X_REALTIME,
                 "meets_ratio_target": ratio >= TARGET_RATIO,
             }
@@ -451,9 +433,7 @@ def main(argv=None) -> int:
             f"{TARGET_X_REALTIME:g}x), {r['ratio_recorder_over_baseline']:.2f} of the raw "
             f"Writer ({'meets' if r['meets_ratio_target'] else 'MISSES'} >= {TARGET_RATIO}); "
             f"per-round median {r['ratio_per_round_median']:.2f}; put loop "
-            f"{rec['put_s_median']:.2f} s + finish {rec['finish_s_median']:.2f} s (of which "
-            f"~{r['sha256_of_file_s']:.2f} s hashing the file; without it ~"
-            f"{r['ratio_excluding_sha256_estimate']:.2f} of raw, an estimate)"
+            f"{rec['put_s_median']:.2f} s + finish {rec['finish_s_median']:.2f} s"
         )
 
     RESULTS.mkdir(parents=True, exist_ok=True)
