@@ -79,7 +79,108 @@ def _parser() -> argparse.ArgumentParser:
     recover = sub.add_parser("recover", help="rebuild readable files from crashed .partial trials")
     recover.add_argument("session", type=Path)
     recover.set_defaults(handler=_recover)
+
+    _label_parser(sub)
+    _dataset_parser(sub)
     return p
+
+
+# (option, type, help) of each automatic-labeller threshold; the names are the fields of
+# datasets.autolabel.AutoLabelConfig, whose docstring explains the method.
+LABEL_THRESHOLDS = (
+    ("release_drop_fraction", float, "separation: force fall after release_fired (0.5)"),
+    ("release_window_s", float, "separation: how long after the release to look (0.3 s)"),
+    ("carry_force_n", float, "failure: force the load cell must first carry (0.5 N)"),
+    ("empty_force_n", float, "failure: force below which the fingers carry nothing (0.25 N)"),
+    ("empty_hold_s", float, "failure: how long it must stay empty (0.2 s)"),
+    ("ir_empty_fraction", float, "failure fallback: IR below this of its level (0.1)"),
+    ("tactile_empty_counts", float, "failure fallback: tactile below this (20 counts)"),
+    ("slope_samples", int, "slip: samples in the centred slope window (9)"),
+    ("ir_slip_rate", float, "slip: IR falling faster than this (60 counts/s)"),
+    ("tactile_slip_rate", float, "slip: tactile falling faster than this (60 counts/s)"),
+    ("slip_min_force_n", float, "slip: load cell must carry at least this (0.3 N)"),
+    ("merge_gap_s", float, "slip: merge runs closer than this (0.05 s)"),
+    ("min_slip_s", float, "slip: drop runs shorter than this (0.03 s)"),
+    ("min_drop_counts", float, "slip: IR + tactile must fall at least this (8 counts)"),
+    ("onset_margin_counts", float, "slip: start where a signal left its level by this (3)"),
+)
+
+
+def _label_parser(sub) -> None:
+    label = sub.add_parser(
+        "label",
+        help="label trials: propose, score against truth, plot, review",
+        description="`rig label SESSION` proposes labels (slip intervals, separation, "
+        "failure) for every finished trial from the load cell, /events, IR and tactile, "
+        "and writes labels/trial-NNNN.json; labels a person reviewed are never "
+        "overwritten. `rig label plot SESSION` writes a PNG per trial to check them; "
+        "`rig label review SESSION --trial N --reviewer NAME` records a person's labels "
+        "(times in seconds since the trial's start, as on the plots).",
+    )
+    label.add_argument("target", nargs="+", metavar="[plot|review] SESSION")
+    label.add_argument(
+        "--trial", type=int, action="append", metavar="N", help="only trial N (repeatable)"
+    )
+    label.add_argument(
+        "--score", action="store_true", help="score the labels against /sim/truth (simulation)"
+    )
+    label.add_argument("--config", type=Path, help="labeller thresholds from a TOML or JSON file")
+    auto = label.add_argument_group("labeller thresholds (defaults in parentheses)")
+    for name, kind, text in LABEL_THRESHOLDS:
+        auto.add_argument(f"--{name.replace('_', '-')}", dest=name, type=kind, help=text)
+    plot = label.add_argument_group("plot")
+    plot.add_argument("--out", type=Path, help="folder for the PNGs (default SESSION/labels/plots)")
+    review = label.add_argument_group("review (a person's labels)")
+    review.add_argument("--reviewer", metavar="NAME", help="who reviewed the labels")
+    review.add_argument(
+        "--slip", action="append", metavar="START:END", help="a slip interval, s (repeatable)"
+    )
+    review.add_argument("--no-slip", action="store_true", help="the trial has no slip")
+    review.add_argument("--separation", type=float, metavar="S", help="separation time, s")
+    review.add_argument("--failure", type=float, metavar="S", help="failure time, s")
+    review.add_argument("--held", action="store_true", help="neither separation nor failure")
+    review.add_argument("--reject", metavar="REASON", help="the trial fails review")
+    review.add_argument("--note", help="a note kept with the labels")
+    label.set_defaults(handler=_label)
+
+
+def _dataset_parser(sub) -> None:
+    dataset = sub.add_parser(
+        "dataset",
+        help="build a training dataset from labelled sessions",
+        description="`rig dataset build SESSION... --out DIR` aligns every labelled trial "
+        "to the 150 Hz board timeline, adds the camera features and writes one Parquet "
+        "table per split and manifest.json. Split by trial (--seed, stratified by "
+        "outcome) or by whole session (--train/--val/--test SESSION...).",
+    )
+    dataset.add_argument("action", choices=["build"], help="what to do")
+    dataset.add_argument("sessions", nargs="*", type=Path, metavar="SESSION")
+    dataset.add_argument("--out", type=Path, required=True, help="new folder for the dataset")
+    for split in ("train", "val", "test"):
+        dataset.add_argument(
+            f"--{split}", nargs="+", type=Path, metavar="SESSION", help=f"sessions for {split}"
+        )
+    dataset.add_argument("--seed", type=int, help="seed of the split by trial (default 0)")
+    dataset.add_argument(
+        "--fractions",
+        nargs=3,
+        type=float,
+        metavar=("TRAIN", "VAL", "TEST"),
+        help="split fractions by trial (default 0.7 0.15 0.15)",
+    )
+    dataset.add_argument(
+        "--skip-bad",
+        action="store_true",
+        help="leave out trials that cannot be used (listed in the manifest) instead of refusing",
+    )
+    dataset.add_argument(
+        "--config", type=Path, help="TOML/JSON with [camera], [qa], [split] settings"
+    )
+    dataset.add_argument("--workers", type=int, help="processes (default 2)")
+    dataset.add_argument(
+        "--overwrite", action="store_true", help="write into a folder that is not empty"
+    )
+    dataset.set_defaults(handler=_dataset)
 
 
 def _run(args, console: Console) -> int:
@@ -112,6 +213,18 @@ def _recover(args, console: Console) -> int:
     from rig.commands.recover import recover_command
 
     return recover_command(args.session, console)
+
+
+def _label(args, console: Console) -> int:
+    from rig.commands.label import label_command
+
+    return label_command(args, console)
+
+
+def _dataset(args, console: Console) -> int:
+    from rig.commands.dataset import dataset_command
+
+    return dataset_command(args, console)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,270 @@
+"""The automatic labeller: events from the load cell, `/events`, IR and tactile.
+
+It never reads `/sim/truth` (that is only for scoring). The method, in the order it runs;
+every threshold is a field of `AutoLabelConfig` (CLI flags or a TOML/JSON file):
+
+1. **Span.** Events are looked for from `pull_started` (else the first board sample)
+   to `gripper_opened` (else the end of the file): before the pull nothing pulls on the
+   fruit, and after the gripper opens a falling fruit is not a failed grasp.
+2. **Separation** (the string let go while the fruit is held): the first
+   `release_fired` in the span, unless the fruit had already fallen out. Its time is
+   the first load-cell sample after the event at which the force has fallen by
+   `release_drop_fraction` (0.5) of its value at the event, searched for
+   `release_window_s` (0.3 s); with no such drop (a slack string), the event itself.
+3. **Failure** (the fruit left the fingers): the load cell must first have carried
+   `carry_force_n` (0.5 N); the failure is the first later sample below `empty_force_n`
+   (0.25 N) that stays below it for `empty_hold_s` (0.2 s) or to the end — the fingers
+   carry nothing any more. A drop that follows a release within `release_window_s` is
+   the separation, not a failure. Where the load cell never carried, a fallback: IR below
+   `ir_empty_fraction` (0.1) of its level before the pull and tactile below
+   `tactile_empty_counts` (20) for `empty_hold_s`.
+4. **Slip** (the fruit sliding in the grasp; the simulator's truth calls it slip above
+   0.5 mm/s): the fruit's moving away from the palm shows first in the IR reflectance
+   and the tactile FSR under it, both falling. A sample is slipping where the
+   least-squares slope over `slope_samples` (9) centred samples of IR falls faster than
+   `ir_slip_rate` (60 counts/s, about 1 mm/s of sliding near the seat) or that of
+   tactile faster than `tactile_slip_rate` (60 counts/s), while the load cell carries at
+   least `slip_min_force_n` (0.3 N). Runs closer than `merge_gap_s` (0.05 s) merge; runs
+   shorter than `min_slip_s` (0.03 s), or over which IR and tactile together fell less
+   than `min_drop_counts` (8), are noise and dropped. Slips end at the failure or the
+   separation at the latest. The slope window smears a run's start by half a window, so
+   each start is moved to the first sample at which IR or tactile has left its level
+   before the run (the median of the `slope_samples` before it) by `onset_margin_counts`
+   (3 counts, about four times the ADC noise).
+
+On simulated sessions `rig label --score` compares the result with `/sim/truth`.
+"""
+
+import json
+import tomllib
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from datasets.align import hold
+from datasets.errors import DatasetError
+from datasets.labels import AUTO, TrialLabels
+from datasets.trialdata import TrialData
+
+METHOD = "force-events-ir-v1"
+
+
+@dataclass(frozen=True)
+class AutoLabelConfig:
+    """Thresholds of the automatic labeller; see the module docstring for each."""
+
+    release_drop_fraction: float = 0.5
+    release_window_s: float = 0.3
+    carry_force_n: float = 0.5
+    empty_force_n: float = 0.25
+    empty_hold_s: float = 0.2
+    ir_empty_fraction: float = 0.1
+    tactile_empty_counts: float = 20.0
+    slope_samples: int = 9
+    ir_slip_rate: float = 60.0
+    tactile_slip_rate: float = 60.0
+    slip_min_force_n: float = 0.3
+    merge_gap_s: float = 0.05
+    min_slip_s: float = 0.03
+    min_drop_counts: float = 8.0
+    onset_margin_counts: float = 3.0
+
+    def __post_init__(self) -> None:
+        if self.slope_samples < 3:
+            raise DatasetError("slope_samples must be at least 3")
+        for f in fields(self):
+            if getattr(self, f.name) < 0:
+                raise DatasetError(f"labeller threshold {f.name} must not be negative")
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_file(cls, path: Path) -> "AutoLabelConfig":
+        """Thresholds from a TOML or JSON file (a `[label]` table in TOML, or top level)."""
+        path = Path(path)
+        try:
+            if path.suffix == ".json":
+                data = json.loads(path.read_text())
+            else:
+                data = tomllib.loads(path.read_text())
+        except (OSError, ValueError) as e:
+            raise DatasetError(f"labeller config {path} cannot be read: {e}") from e
+        data = data.get("label", data)
+        return cls().updated(data, where=str(path))
+
+    def updated(self, values: dict, where: str = "options") -> "AutoLabelConfig":
+        known = {f.name: f.type for f in fields(self)}
+        unknown = sorted(set(values) - set(known))
+        if unknown:
+            raise DatasetError(
+                f"unknown labeller setting(s) in {where}: {', '.join(unknown)}; "
+                f"known: {', '.join(known)}"
+            )
+        cast = {k: (int(v) if known[k] in (int, "int") else float(v)) for k, v in values.items()}
+        return replace(self, **cast)
+
+
+def propose(trial: TrialData, file_sha256: str, config: AutoLabelConfig | None = None):
+    """Propose the labels of one trial from its load cell, events, IR and tactile."""
+    cfg = config or AutoLabelConfig()
+    t = trial.board_t
+    if len(t) < cfg.slope_samples or len(trial.loadcell_t) == 0:
+        raise DatasetError(f"{trial.path.name}: too few board or load-cell samples to label")
+    force = hold(trial.loadcell_t, trial.force_n, t)
+    span_start = _first(trial.event_times("pull_started"), int(t[0]))
+    span_end = _first(trial.event_times("gripper_opened"), int(t[-1]) + 1)
+    ir = trial.board["ir"].astype(float) if "ir" in trial.board else None
+    tactile = trial.board["tactile"].astype(float) if "tactile" in trial.board else None
+
+    failure = _failure(t, force, span_start, span_end, ir, tactile, cfg)
+    separation = _separation(trial, force, span_start, span_end, failure, cfg)
+    if separation is not None and failure is not None:
+        failure = None  # the drop after the release was the separation
+    end = separation if separation is not None else failure
+    slips = _slips(t, force, ir, tactile, span_start, end if end is not None else span_end, cfg)
+    return TrialLabels(
+        trial=trial.trial_index,
+        file=trial.path.name,
+        file_sha256=file_sha256,
+        slips=slips,
+        separation_ns=separation,
+        failure_ns=failure,
+        source=AUTO,
+        labeller=AUTO,
+        method={"name": METHOD, "params": cfg.as_dict()},
+        trial_start_ns=trial.start_ns,
+    )
+
+
+def _first(times: list[int], default: int) -> int:
+    return min(times) if times else default
+
+
+def _separation(trial, force, span_start, span_end, failure, cfg) -> int | None:
+    t = trial.board_t
+    releases = [r for r in trial.event_times("release_fired") if span_start <= r < span_end]
+    if not releases:
+        return None
+    r = min(releases)
+    window_ns = int(cfg.release_window_s * 1e9)
+    if failure is not None and failure < r:
+        return None  # the fruit had already left the fingers
+    i0 = int(np.searchsorted(t, r, side="left"))
+    if i0 >= len(t):
+        return None
+    at_release = force[i0]
+    level = (1.0 - cfg.release_drop_fraction) * at_release
+    stop = int(np.searchsorted(t, r + window_ns, side="right"))
+    if at_release > cfg.empty_force_n:
+        dropped = np.flatnonzero(force[i0:stop] < level)
+        if len(dropped):
+            return int(t[i0 + dropped[0]])
+    return int(t[i0])
+
+
+def _failure(t, force, span_start, span_end, ir, tactile, cfg) -> int | None:
+    i_start = int(np.searchsorted(t, span_start, side="left"))
+    i_end = int(np.searchsorted(t, span_end, side="left"))
+    hold_n = max(1, int(round(cfg.empty_hold_s * _rate(t))))
+    carried = np.flatnonzero(force[i_start:i_end] >= cfg.carry_force_n)
+    if len(carried):
+        first = i_start + int(carried[0])
+        empty = force[first:i_end] < cfg.empty_force_n
+        i = _first_run(empty, hold_n)
+        return None if i is None else int(t[first + i])
+    if ir is None or tactile is None:
+        return None
+    before = ir[max(0, i_start - hold_n) : i_start + 1]
+    ir_level = float(np.median(before)) if len(before) else float(ir[0])
+    gone = (ir[i_start:i_end] < cfg.ir_empty_fraction * ir_level) & (
+        tactile[i_start:i_end] < cfg.tactile_empty_counts
+    )
+    i = _first_run(gone, hold_n)
+    return None if i is None else int(t[i_start + i])
+
+
+def _first_run(mask: np.ndarray, n: int) -> int | None:
+    """Index of the first run of True that lasts `n` samples or reaches the end."""
+    if not mask.any():
+        return None
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        if b - a >= n or b == len(mask):
+            return int(a)
+    return None
+
+
+def _slope(x: np.ndarray, window: int, rate_hz: float) -> np.ndarray:
+    """Centred least-squares slope per second; NaN where the window does not fit."""
+    half = window // 2
+    k = np.arange(-half, half + 1, dtype=float)
+    kernel = k / np.sum(k * k) * rate_hz
+    out = np.full(len(x), np.nan)
+    if len(x) >= len(k):
+        out[half : len(x) - half] = np.correlate(x, kernel, mode="valid")
+    return out
+
+
+def _rate(t: np.ndarray) -> float:
+    return 1e9 / float(np.median(np.diff(t))) if len(t) > 1 else 150.0
+
+
+def _slips(t, force, ir, tactile, span_start, end_ns, cfg) -> list[tuple[int, int]]:
+    rate = _rate(t)
+    window = cfg.slope_samples | 1
+    moving = np.zeros(len(t), dtype=bool)
+    signals = []
+    for x, threshold in ((ir, cfg.ir_slip_rate), (tactile, cfg.tactile_slip_rate)):
+        if x is None:
+            continue
+        signals.append(x)
+        with np.errstate(invalid="ignore"):
+            moving |= _slope(x, window, rate) < -threshold
+    moving &= force >= cfg.slip_min_force_n
+    moving &= (t >= span_start) & (t < end_ns)
+    runs = _runs(moving)
+    merged: list[list[int]] = []
+    gap = cfg.merge_gap_s * rate
+    for a, b in runs:
+        if merged and a - merged[-1][1] <= gap:
+            merged[-1][1] = b
+        else:
+            merged.append([a, b])
+    out = []
+    min_len = cfg.min_slip_s * rate
+    for a, b in merged:
+        if b - a < min_len:
+            continue
+        drop = sum(float(x[a] - x[b - 1]) for x in signals)
+        if drop < cfg.min_drop_counts:
+            continue
+        start = int(t[_onset(signals, a, window, cfg.onset_margin_counts)])
+        stop = int(t[b]) if b < len(t) else int(t[-1]) + 1
+        stop = min(stop, end_ns)
+        if stop > start:
+            out.append((start, stop))
+    return out
+
+
+def _onset(signals: list[np.ndarray], a: int, window: int, margin: float) -> int:
+    """First sample near `a` at which a signal has fallen `margin` below its level before."""
+    half = window // 2
+    lo = max(0, a - half)
+    best = None
+    for x in signals:
+        before = x[max(0, lo - window) : lo]
+        if len(before) == 0:
+            continue
+        level = float(np.median(before))
+        below = np.flatnonzero(x[lo : a + window] < level - margin)
+        if len(below):
+            i = lo + int(below[0])
+            best = i if best is None else min(best, i)
+    return a if best is None else best
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
+    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]

@@ -1,0 +1,355 @@
+"""`rig dataset build`: labelled sessions to Parquet tables and a manifest.
+
+One row per 150 Hz board sample: trial id, session, trial, split, time, the features,
+the load cell (not a feature) and the label. Splits hold whole trials. The camera's
+latest frame is held until the next; PCA and the [0, 1] normalisation are fit on the
+training split only and stored in the manifest; normalisation is applied by the model
+pipeline (`Dataset.scaler()`), never baked into the tables. The same inputs give the
+same bytes: trials are ordered by id, nothing depends on the clock or on the workers.
+"""
+
+import hashlib
+import json
+import multiprocessing
+import os
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from datasets.camera_features import CameraConfig, apply_pca, fit_pca
+from datasets.errors import BadInputError, DatasetError
+from datasets.extract import Column, TrialTable, extract
+from datasets.labels import CLASS_RULE
+from datasets.sources import QAConfig, TrialSource, discover
+from datasets.splits import SPLITS, by_trial, check_fractions
+from rig.samples import GRASP_STATES
+
+FORMAT = "rig-dataset/1"
+MANIFEST = "manifest.json"
+SKIP_HINT = "pass --skip-bad to leave them out (the manifest then lists each and why)"
+
+
+@dataclass(frozen=True)
+class BuildConfig:
+    """How a dataset is built; everything here but `workers` goes into the manifest."""
+
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    qa: QAConfig = field(default_factory=QAConfig)
+    seed: int = 0
+    fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)
+    not_features: tuple[str, ...] = ("loadcell_counts",)
+    compression: str = "zstd"
+    workers: int = 2
+
+    def as_dict(self, split_mode: str) -> dict:
+        d = {
+            "split": {"mode": split_mode},
+            "camera": self.camera.as_dict(),
+            "qa": self.qa.as_dict(),
+            "not_features": list(self.not_features),
+            "compression": self.compression,
+            "timeline": "/board samples; other streams sample-and-hold (latest at or before)",
+        }
+        if split_mode == "by_trial":
+            d["split"].update(seed=self.seed, fractions=list(self.fractions), stratify="outcome")
+        return d
+
+
+def build_dataset(
+    out: Path,
+    sessions: list[Path] = (),
+    by_session: dict[str, list[Path]] | None = None,
+    config: BuildConfig | None = None,
+    skip_bad: bool = False,
+    overwrite: bool = False,
+    log=lambda line: None,
+) -> dict:
+    """Build a dataset in `out`; returns its manifest.
+
+    Either `sessions` with a seeded split by trial, or `by_session` mapping each split
+    name to its sessions. Bad trials are refused (`BadInputError` naming each one)
+    unless `skip_bad`, in which case they are left out and listed in the manifest.
+    """
+    cfg = config or BuildConfig()
+    out = Path(out)
+    _check_out(out, overwrite)
+    mode = "by_session" if by_session else "by_trial"
+    session_split: dict[Path, str] = {}
+    if by_session:
+        if sessions:
+            raise DatasetError("give sessions either positionally or with --train/--val/--test")
+        unknown = set(by_session) - set(SPLITS)
+        if unknown:
+            raise DatasetError(f"unknown split(s): {', '.join(sorted(unknown))}")
+        for split, paths in by_session.items():
+            for p in paths:
+                session_split[Path(p).resolve()] = split
+        if not by_session.get("train"):
+            raise DatasetError("a dataset needs a training split: give --train SESSION")
+    else:
+        if not sessions:
+            raise DatasetError("give at least one session")
+        check_fractions(cfg.fractions)
+        session_split = {Path(p).resolve(): "" for p in sessions}
+
+    sources, excluded = _sources(session_split, log)
+    if mode == "by_trial":
+        split_of = by_trial(
+            {s.trial_id: s.labels.outcome for s in sources}, cfg.seed, cfg.fractions
+        )
+    else:
+        split_of = {s.trial_id: session_split[s.session_dir.resolve()] for s in sources}
+    if excluded and not skip_bad:
+        raise BadInputError([f"{e['trial_name']}: {e['reason']}" for e in excluded], SKIP_HINT)
+
+    tables, late = _extract_all(sources, cfg, log)
+    for s in sources:
+        if isinstance(tables.get(s.trial_id), str):
+            late.append(_exclusion(s, tables.pop(s.trial_id)))
+    if late and not skip_bad:
+        raise BadInputError([f"{e['trial_name']}: {e['reason']}" for e in late], SKIP_HINT)
+    excluded += late
+    for e in excluded:
+        log(f"left out {e['trial_name']}: {e['reason']}")
+    used = [s for s in sources if s.trial_id in tables]
+    columns = _common_columns(used, tables)
+    train = [s for s in used if split_of[s.trial_id] == "train"]
+    if not train:
+        raise DatasetError("no usable trial is in the training split; nothing to fit PCA on")
+
+    pca = fit_pca(_train_thumbs([tables[s.trial_id] for s in train]), cfg.camera, cfg.seed)
+    out.mkdir(parents=True, exist_ok=True)
+    feature_cols = [c for c in columns if c.feature] + _camera_columns(cfg.camera)
+    split_tables = {}
+    for split in SPLITS:
+        members = [s for s in used if split_of[s.trial_id] == split]
+        split_tables[split] = _split_table(split, members, tables, columns, cfg.camera, pca)
+    tables_meta = {}
+    for split, table in split_tables.items():
+        path = out / f"{split}.parquet"
+        pq.write_table(table, path, compression=cfg.compression)
+        tables_meta[split] = {"file": path.name, "rows": table.num_rows, "sha256": _sha(path)}
+    manifest = {
+        "format": FORMAT,
+        "classes": list(GRASP_STATES),
+        "class_rule": CLASS_RULE,
+        "config": cfg.as_dict(mode),
+        "features": [c.as_dict() for c in feature_cols],
+        "columns": _all_columns(columns, feature_cols),
+        "splits": _split_counts(used, split_of, split_tables),
+        "normalisation": _minmax(split_tables["train"], [c.name for c in feature_cols]),
+        "pca": pca,
+        "tables": tables_meta,
+        "sources": [_source_entry(s, split_of[s.trial_id], tables[s.trial_id]) for s in used],
+        "excluded": excluded,
+    }
+    text = json.dumps(manifest, indent=1, allow_nan=False) + "\n"
+    (out / MANIFEST).write_text(text)
+    return manifest
+
+
+def _check_out(out: Path, overwrite: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise DatasetError(f"--out {out} is a file, not a folder")
+    if out.exists() and any(out.iterdir()) and not overwrite:
+        raise DatasetError(f"{out} is not empty; choose a new folder (or pass --overwrite)")
+
+
+def _sources(session_split, log) -> tuple[list[TrialSource], list[dict]]:
+    sources, excluded, seen = [], [], {}
+    for path in session_split:
+        found = discover(path)
+        for s in found:
+            if s.session_uid in seen and seen[s.session_uid] != path:
+                raise DatasetError(f"{path} and {seen[s.session_uid]} are the same session")
+            seen[s.session_uid] = path
+            if s.problem:
+                excluded.append(_exclusion(s, s.problem))
+            else:
+                sources.append(s)
+        log(f"{path.name}: {len(found)} trials")
+    sources.sort(key=lambda s: s.trial_id)
+    excluded.sort(key=lambda e: e["trial_id"])
+    return sources, excluded
+
+
+def _exclusion(s: TrialSource, reason: str) -> dict:
+    return {
+        "trial_id": s.trial_id,
+        "trial_name": s.name,
+        "session": s.session_name,
+        "trial": s.trial,
+        "file": str(s.path) if s.path else None,
+        "reason": reason,
+    }
+
+
+def _extract_all(sources: list[TrialSource], cfg: BuildConfig, log):
+    args = [(s, cfg.camera, cfg.qa, cfg.not_features) for s in sources]
+    workers = max(1, min(cfg.workers, len(sources)))
+    if workers == 1:
+        results = [extract(*a) for a in args]
+    else:
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["datasets.extract"])
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_quiet_worker) as pool:
+            chunk = max(1, len(args) // (workers * 8))
+            results = list(pool.map(_extract_packed, args, chunksize=chunk))
+    log(f"read {len(sources)} trials")
+    return {s.trial_id: r for s, r in zip(sources, results, strict=True)}, []
+
+
+def _extract_packed(a):
+    return extract(*a)
+
+
+def _quiet_worker() -> None:
+    import cv2
+
+    cv2.setNumThreads(1)  # one process per core already
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def _common_columns(used: list[TrialSource], tables: dict[str, TrialTable]) -> list[Column]:
+    if not used:
+        raise DatasetError("no usable trial is left")
+    first = tables[used[0].trial_id].columns
+    for s in used[1:]:
+        if tables[s.trial_id].columns != first:
+            raise DatasetError(
+                f"{s.name} declares other /board features than {used[0].name}; "
+                "build datasets from one kind of rig at a time"
+            )
+    return first
+
+
+def _train_thumbs(train: list[TrialTable]) -> np.ndarray:
+    distinct: dict[bytes, np.ndarray] = {}
+    for table in train:
+        for key, thumb in zip(table.frame_keys, table.thumbs, strict=True):
+            distinct.setdefault(key, thumb)
+    return np.array([distinct[k] for k in sorted(distinct)], dtype=np.float32)
+
+
+def _camera_columns(camera: CameraConfig) -> list[Column]:
+    return [Column(n, u, "/camera/image", "image", (), d) for n, u, d in camera.columns()]
+
+
+def _split_table(split, members, tables, columns, camera, pca) -> pa.Table:
+    board_cols = [c for c in columns if c.source == "/board"]
+    parts = [tables[s.trial_id] for s in members]
+    by_id = {s.trial_id: s for s in members}
+    n = sum(len(p.t_ns) for p in parts)
+
+    def cat(get, dtype, width=None):
+        if not parts:
+            return np.empty((0, width) if width else 0, dtype=dtype)
+        return np.concatenate([get(p) for p in parts]).astype(dtype, copy=False)
+
+    data = {
+        "trial_id": pa.array(cat(lambda p: np.full(len(p.t_ns), p.trial_id), object), pa.string()),
+        "session": pa.array(
+            cat(lambda p: np.full(len(p.t_ns), by_id[p.trial_id].session_name), object),
+            pa.string(),
+        ),
+        "trial": pa.array(cat(lambda p: np.full(len(p.t_ns), by_id[p.trial_id].trial), np.int32)),
+        "split": pa.array([split] * n, pa.string()),
+        "t_ns": pa.array(cat(lambda p: p.t_ns, np.int64)),
+        "t_s": pa.array(cat(lambda p: p.t_s, np.float64)),
+    }
+    board = cat(lambda p: p.board, np.float32, len(board_cols))
+    for j, col in enumerate(board_cols):
+        data[col.name] = pa.array(board[:, j])
+    cam = cat(lambda p: p.camera, np.float32, camera.segment_width)
+    pcs = cat(lambda p: apply_pca(p.thumbs, pca)[p.thumb_row], np.float32, camera.pca_components)
+    names = [name for name, _, _ in camera.columns()]
+    for j, name in enumerate(names[: camera.segment_width]):
+        data[name] = pa.array(cam[:, j])
+    for j, name in enumerate(names[camera.segment_width :]):
+        data[name] = pa.array(pcs[:, j])
+    data["loadcell_force_n"] = pa.array(cat(lambda p: p.loadcell, np.float32))
+    codes = cat(lambda p: p.labels, np.int8)
+    data["label"] = pa.array(np.array(GRASP_STATES, dtype=object)[codes], pa.string())
+    data["label_code"] = pa.array(codes)
+    return pa.table(data)
+
+
+def _all_columns(columns: list[Column], feature_cols: list[Column]) -> list[dict]:
+    ids = [
+        {"name": "trial_id", "unit": "", "feature": False, "description": "session uid[:8]-NNNN"},
+        {"name": "session", "unit": "", "feature": False, "description": "session folder"},
+        {"name": "trial", "unit": "", "feature": False, "description": "trial number"},
+        {"name": "split", "unit": "", "feature": False, "description": "train, val or test"},
+        {"name": "t_ns", "unit": "ns", "feature": False, "description": "session clock"},
+        {"name": "t_s", "unit": "s", "feature": False, "description": "since the trial's start"},
+    ]
+    tail = [
+        {"name": "label", "unit": "", "feature": False, "description": "class, by class_rule"},
+        {"name": "label_code", "unit": "", "feature": False, "description": "index in classes"},
+    ]
+    report = [c.as_dict() for c in columns if not c.feature]
+    return ids + [c.as_dict() for c in feature_cols] + report + tail
+
+
+def _split_counts(used, split_of, split_tables) -> dict:
+    out = {}
+    for split in SPLITS:
+        members = [s for s in used if split_of[s.trial_id] == split]
+        codes = split_tables[split].column("label_code").to_numpy()
+        counts = Counter(codes.tolist())
+        out[split] = {
+            "trials": len(members),
+            "samples": int(len(codes)),
+            "classes": {name: int(counts.get(i, 0)) for i, name in enumerate(GRASP_STATES)},
+            "outcomes": dict(sorted(Counter(s.labels.outcome for s in members).items())),
+            "trial_ids": [s.trial_id for s in members],
+        }
+    return out
+
+
+def _minmax(train: pa.Table, names: list[str]) -> dict:
+    lo, hi = {}, {}
+    for name in names:
+        values = train.column(name).to_numpy()
+        lo[name] = float(np.min(values)) if len(values) else 0.0
+        hi[name] = float(np.max(values)) if len(values) else 1.0
+    return {
+        "method": "minmax to [0, 1], (x - min) / (max - min); a constant column maps to 0",
+        "fit_on": "train",
+        "min": lo,
+        "max": hi,
+    }
+
+
+def _source_entry(s: TrialSource, split: str, table: TrialTable) -> dict:
+    lab = s.labels
+    return {
+        "trial_id": s.trial_id,
+        "session": s.session_name,
+        "session_uid": s.session_uid,
+        "trial": s.trial,
+        "file": str(s.path),
+        "sha256": table.sha256,
+        "split": split,
+        "samples": int(len(table.t_ns)),
+        "outcome": lab.outcome,
+        "slipped": lab.slipped,
+        "labels": {
+            "file": str(s.labels_path) if s.labels_path else None,
+            "sha256": _sha(s.labels_path) if s.labels_path else None,
+            "revision": lab.revision,
+            "source": lab.source,
+            "labeller": lab.labeller,
+            "method": lab.method.get("name", ""),
+        },
+        "camera_samples_before_first_frame": table.camera_held_early,
+    }
+
+
+def _sha(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

@@ -1,0 +1,47 @@
+"""Assign whole trials to train / validation / test; never rows.
+
+Two ways, as the paper collected its sets: by whole session (`by_session`), or by trial
+drawn from a seed and stratified by the labelled outcome (`by_trial`): within each
+outcome, trials sorted by id are shuffled with `numpy.random.default_rng(seed)` and cut
+by the fractions with the largest-remainder rule, so each split gets its share of each
+outcome and the same inputs always give the same split.
+"""
+
+import numpy as np
+
+from datasets.errors import DatasetError
+
+SPLITS = ("train", "val", "test")
+
+
+def by_trial(outcomes: dict[str, str], seed: int, fractions=(0.7, 0.15, 0.15)) -> dict[str, str]:
+    """Split for each trial id, stratified by its outcome."""
+    fractions = check_fractions(fractions)
+    rng = np.random.default_rng(seed)
+    out: dict[str, str] = {}
+    for outcome in sorted(set(outcomes.values())):
+        ids = sorted(t for t, o in outcomes.items() if o == outcome)
+        order = [ids[i] for i in rng.permutation(len(ids))]
+        counts = _largest_remainder(len(ids), fractions)
+        start = 0
+        for split, count in zip(SPLITS, counts, strict=True):
+            for trial_id in order[start : start + count]:
+                out[trial_id] = split
+            start += count
+    return out
+
+
+def check_fractions(fractions) -> np.ndarray:
+    f = np.asarray(fractions, dtype=float)
+    if f.shape != (3,) or (f < 0).any() or not np.isclose(f.sum(), 1.0):
+        raise DatasetError("split fractions must be three non-negative numbers that sum to 1")
+    return f
+
+
+def _largest_remainder(n: int, fractions: np.ndarray) -> list[int]:
+    exact = fractions * n
+    counts = np.floor(exact).astype(int)
+    # ties go to the earlier split (train first), so the training set is never starved
+    for i in sorted(range(3), key=lambda i: (-(exact[i] - counts[i]), i))[: n - counts.sum()]:
+        counts[i] += 1
+    return counts.tolist()

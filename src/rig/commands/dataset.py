@@ -1,0 +1,90 @@
+"""`rig dataset build`: labelled sessions to a Parquet dataset with its manifest."""
+
+import time
+from pathlib import Path
+
+from rich.console import Console
+
+from rig.errors import ConfigError
+
+
+def dataset_command(args, console: Console) -> int:
+    if args.action != "build":
+        raise ConfigError(f"unknown dataset action {args.action!r}; try `rig dataset build`")
+    from datasets.build import build_dataset
+    from datasets.splits import SPLITS
+
+    config = build_config(args)
+    by_session = {s: getattr(args, s) for s in SPLITS if getattr(args, s)}
+    if by_session and args.sessions:
+        raise ConfigError(
+            "give sessions either positionally (split by trial, --seed) or with "
+            "--train/--val/--test (split by session), not both"
+        )
+    if (args.seed is not None or args.fractions) and by_session:
+        raise ConfigError("--seed and --fractions split by trial; they do not go with --train")
+    start = time.perf_counter()
+    manifest = build_dataset(
+        args.out,
+        sessions=args.sessions,
+        by_session=by_session or None,
+        config=config,
+        skip_bad=args.skip_bad,
+        overwrite=args.overwrite,
+        log=lambda line: console.print(line, soft_wrap=True),
+    )
+    seconds = time.perf_counter() - start
+    for split, counts in manifest["splits"].items():
+        classes = ", ".join(f"{k} {v}" for k, v in counts["classes"].items())
+        console.print(
+            f"{split:<5} {counts['trials']:>4} trials {counts['samples']:>8} samples  ({classes})"
+        )
+    left_out = len(manifest["excluded"])
+    trials = len(manifest["sources"])
+    console.print(
+        f"dataset in {args.out}: {trials} trials, {len(manifest['features'])} features, "
+        f"{left_out} trial(s) left out; {seconds:.1f} s"
+    )
+    return 0
+
+
+def build_config(args):
+    from dataclasses import replace
+
+    from datasets.build import BuildConfig
+    from datasets.camera_features import CameraConfig
+    from datasets.sources import QAConfig, load_config_file
+
+    config = BuildConfig()
+    if args.config:
+        data = load_config_file(Path(args.config))
+        unknown = sorted(set(data) - {"camera", "qa", "split", "not_features"})
+        if unknown:
+            raise ConfigError(
+                f"{args.config}: unknown table(s) {', '.join(unknown)}; "
+                "known: camera, qa, split, not_features"
+            )
+        split = data.get("split", {})
+        try:
+            qa = QAConfig(
+                **{k: tuple(v) if isinstance(v, list) else v for k, v in data.get("qa", {}).items()}
+            )
+        except TypeError as e:
+            raise ConfigError(f"{args.config} [qa]: {e}") from None
+        config = replace(
+            config,
+            camera=CameraConfig.from_dict(data.get("camera", {})),
+            qa=qa,
+            seed=int(split.get("seed", config.seed)),
+            fractions=tuple(split.get("fractions", config.fractions)),
+            not_features=tuple(data.get("not_features", config.not_features)),
+        )
+    if args.seed is not None:
+        config = replace(config, seed=args.seed)
+    if args.fractions:
+        config = replace(config, fractions=tuple(args.fractions))
+    if args.workers is not None:
+        if args.workers < 1:
+            raise ConfigError("--workers must be at least 1")
+        config = replace(config, workers=args.workers)
+    return config
