@@ -160,8 +160,8 @@ def test_load_returns_frames_and_arrays_with_feature_names(built):
     assert len(a.groups) == len(a.y) == len(a.t_s)
 
 
-def _without_topic(path: Path, topic: str) -> None:
-    """Rewrite a trial file with every message of `topic` left out."""
+def _rewrite(path: Path, topic: str = "", outcome: dict | None = None) -> None:
+    """Rewrite a trial file without the messages of `topic`, or with `outcome` merged in."""
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -187,7 +187,8 @@ def _without_topic(path: Path, topic: str) -> None:
                     channel_ids[channel.id], message.log_time, message.data, message.publish_time
                 )
         for m in metadata:
-            writer.add_metadata(m.name, m.metadata)
+            extra = outcome if outcome and m.name == "outcome" else {}
+            writer.add_metadata(m.name, {**m.metadata, **extra})
         writer.finish()
 
 
@@ -199,7 +200,7 @@ def damaged(tmp_path, slip, pick):
     data = (s / "trial-0002.mcap").read_bytes()
     (s / "trial-0002.mcap").write_bytes(data[: len(data) // 2])  # corrupt
     (s / "trial-0005.mcap.partial").write_bytes(data[:1000])  # crashed
-    _without_topic(p / "trial-0001.mcap", "/camera/image")  # a missing topic
+    _rewrite(p / "trial-0001.mcap", topic="/camera/image")  # a missing topic
     review = ["label", "review", str(p), "--trial", "2", "--reviewer", "Ada"]
     assert main([*review, "--reject", "string snagged"]) == 0
     return s, p
@@ -265,3 +266,29 @@ def test_bad_dataset_commands_say_what_is_wrong_in_one_line(tmp_path, slip, caps
     assert main(args) == 2
     out = capsys.readouterr().out.strip()
     assert message in out and len(out.splitlines()) == 1
+
+
+def test_a_trial_that_failed_qa_when_recorded_is_named(tmp_path, slip):
+    s = copy_session(slip, tmp_path)
+    _rewrite(s / "trial-0004.mcap", outcome={"qa": "fail", "qa_reason": "/board at 120 Hz"})
+    manifest = build_dataset(
+        tmp_path / "out", [s], config=BuildConfig(workers=1, seed=1), skip_bad=True
+    )
+    [excluded] = manifest["excluded"]
+    assert excluded["trial"] == 4
+    assert "failed QA when recorded (/board at 120 Hz)" in excluded["reason"]
+
+
+def test_the_newest_attempt_at_a_trial_is_used_and_must_be_labelled(tmp_path, slip, capsys):
+    s = copy_session(slip, tmp_path)
+    (s / "trial-0003.r2.mcap").write_bytes((s / "trial-0004.mcap").read_bytes())
+    with pytest.raises(BadInputError) as e:
+        build_dataset(tmp_path / "a", [s], config=BuildConfig(workers=1))
+    assert "its labels are for trial-0003.mcap, not the newest attempt trial-0003.r2.mcap" in str(
+        e.value
+    )
+    assert main(["label", str(s), "--trial", "3"]) == 0
+    assert read_labels(s, 3).file == "trial-0003.r2.mcap"
+    manifest = build_dataset(tmp_path / "b", [s], config=BuildConfig(workers=1))
+    files = {src["trial"]: Path(src["file"]).name for src in manifest["sources"]}
+    assert files[3] == "trial-0003.r2.mcap"

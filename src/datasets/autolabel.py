@@ -106,8 +106,16 @@ class AutoLabelConfig:
         return replace(self, **cast)
 
 
-def propose(trial: TrialData, file_sha256: str, config: AutoLabelConfig | None = None):
-    """Propose the labels of one trial from its load cell, events, IR and tactile."""
+def propose(
+    trial: TrialData,
+    file_sha256: str,
+    config: AutoLabelConfig | None = None,
+    number: int | None = None,
+) -> TrialLabels:
+    """Propose the labels of one trial from its load cell, events, IR and tactile.
+
+    `number` is the trial's number (from its file name); by default its metadata's.
+    """
     cfg = config or AutoLabelConfig()
     t = trial.board_t
     if len(t) < cfg.slope_samples or len(trial.loadcell_t) == 0:
@@ -125,7 +133,7 @@ def propose(trial: TrialData, file_sha256: str, config: AutoLabelConfig | None =
     end = separation if separation is not None else failure
     slips = _slips(t, force, ir, tactile, span_start, end if end is not None else span_end, cfg)
     return TrialLabels(
-        trial=trial.trial_index,
+        trial=trial.trial_index if number is None else number,
         file=trial.path.name,
         file_sha256=file_sha256,
         slips=slips,

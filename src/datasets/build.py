@@ -88,7 +88,10 @@ def build_dataset(
             raise DatasetError(f"unknown split(s): {', '.join(sorted(unknown))}")
         for split, paths in by_session.items():
             for p in paths:
-                session_split[Path(p).resolve()] = split
+                path = Path(p).resolve()
+                if session_split.get(path, split) != split:
+                    raise DatasetError(f"{p} is given for both {session_split[path]} and {split}")
+                session_split[path] = split
         if not by_session.get("train"):
             raise DatasetError("a dataset needs a training split: give --train SESSION")
     else:
@@ -107,7 +110,7 @@ def build_dataset(
     if excluded and not skip_bad:
         raise BadInputError([f"{e['trial_name']}: {e['reason']}" for e in excluded], SKIP_HINT)
 
-    tables, late = _extract_all(sources, cfg, log)
+    tables, late = _extract_all(sources, cfg, log), []
     for s in sources:
         if isinstance(tables.get(s.trial_id), str):
             late.append(_exclusion(s, tables.pop(s.trial_id)))
@@ -199,9 +202,12 @@ def _extract_all(sources: list[TrialSource], cfg: BuildConfig, log):
         ctx.set_forkserver_preload(["datasets.extract"])
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_quiet_worker) as pool:
             chunk = max(1, len(args) // (workers * 8))
-            results = list(pool.map(_extract_packed, args, chunksize=chunk))
+            pending = pool.map(_extract_packed, args, chunksize=chunk)
+            import sklearn.decomposition  # noqa: F401 - the PCA fit's import, while workers read
+
+            results = list(pending)
     log(f"read {len(sources)} trials")
-    return {s.trial_id: r for s, r in zip(sources, results, strict=True)}, []
+    return {s.trial_id: r for s, r in zip(sources, results, strict=True)}
 
 
 def _extract_packed(a):

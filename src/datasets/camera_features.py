@@ -43,7 +43,7 @@ _REDUCED = {
 class CameraConfig:
     """How frames become features; see the module docstring for each field."""
 
-    reduce: int = 4
+    reduce: int = 8
     hue_ranges: tuple[tuple[int, int], ...] = ((0, 10), (170, 180))
     min_saturation: int = 100
     min_value: int = 50
@@ -234,11 +234,15 @@ def fit_pca(thumbs: np.ndarray, config: CameraConfig, seed: int) -> dict:
         pick = np.random.default_rng(seed).choice(len(thumbs), config.pca_max_frames, replace=False)
         thumbs = thumbs[np.sort(pick)]
     from sklearn.decomposition import PCA  # here: workers that only extract never need it
+    from threadpoolctl import threadpool_limits
 
     # randomized SVD with a fixed seed: the same frames give the same components, and five
     # components of thousands of frames take a second instead of a full SVD's minutes
-    pca = PCA(n_components=config.pca_components, svd_solver="randomized", random_state=seed)
-    pca.fit(thumbs.astype(np.float32))
+    # one BLAS thread: results that do not depend on the thread count, and no threads
+    # spinning against the build's worker processes on a small machine (20x slower)
+    with threadpool_limits(1):
+        pca = PCA(n_components=config.pca_components, svd_solver="randomized", random_state=seed)
+        pca.fit(thumbs.astype(np.float32))
     return {
         "input": f"frame shrunk to {config.pca_size[0]}x{config.pca_size[1]} BGR, /255",
         "fit_frames": int(len(thumbs)),
@@ -250,6 +254,9 @@ def fit_pca(thumbs: np.ndarray, config: CameraConfig, seed: int) -> dict:
 
 def apply_pca(thumbs: np.ndarray, model: dict) -> np.ndarray:
     """Project thumbnails with a model from `fit_pca` (or a manifest)."""
+    from threadpoolctl import threadpool_limits
+
     mean = np.asarray(model["mean"], dtype=np.float64)
     components = np.asarray(model["components"], dtype=np.float64)
-    return ((thumbs.astype(np.float64) - mean) @ components.T).astype(np.float32)
+    with threadpool_limits(1):
+        return ((thumbs.astype(np.float64) - mean) @ components.T).astype(np.float32)

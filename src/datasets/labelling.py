@@ -8,6 +8,7 @@ from datasets.autolabel import AutoLabelConfig, propose
 from datasets.errors import LabelError
 from datasets.labels import REVIEWED, TrialLabels, file_sha256, now_iso, read_labels, write_labels
 from datasets.score import TrialScore, score_trial
+from datasets.sources import finished_trials
 from datasets.trialdata import TRUTH, read_trial
 
 
@@ -22,13 +23,9 @@ class LabelResult:
 
 
 def trial_files(session_dir: Path, trials: list[int] | None = None) -> list[tuple[int, Path]]:
-    """(number, path) of each finished trial file, optionally only those in `trials`."""
+    """(number, path) of each trial's newest finished file, optionally only `trials`."""
     session = open_session(session_dir)
-    out = []
-    for path in session.trial_files():
-        n = int(path.stem.split("-")[1])
-        if trials is None or n in trials:
-            out.append((n, path))
+    out = [(n, p) for n, p in finished_trials(session.path) if trials is None or n in trials]
     if trials is not None:
         missing = sorted(set(trials) - {n for n, _ in out})
         if missing:
@@ -53,11 +50,13 @@ def label_session(
         if status != "complete":
             results.append(LabelResult(n, "skipped", message=f"recording {status}, not labelled"))
             continue
-        proposed = propose(trial, file_sha256(path), config)
+        proposed = propose(trial, file_sha256(path), config, number=n)
         what, on_file = write_labels(session_dir, proposed)
         result = LabelResult(n, what, on_file, proposed)
         if what == "kept-reviewed":
             result.message = f"kept the labels reviewed by {on_file.labeller}"
+            if on_file.file != path.name or on_file.file_sha256 != proposed.file_sha256:
+                result.message += f", which are for {on_file.file}, not {path.name}: review again"
         if score:
             result.score = score_trial(trial, proposed)
         results.append(result)

@@ -210,6 +210,7 @@ def write_labels(session_dir: Path, labels: TrialLabels) -> tuple[str, TrialLabe
             labels.source == old.source == AUTO
             and labels.same_events(old)
             and labels.method == old.method
+            and labels.file == old.file
             and labels.file_sha256 == old.file_sha256
         ):
             return "unchanged", old

@@ -19,7 +19,9 @@ from datasets.errors import DatasetError, LabelError
 from datasets.labels import TrialLabels, label_path, read_labels
 from datasets.trialdata import BOARD, CAMERA, EVENTS, LOADCELL, TrialData
 
-_TRIAL = re.compile(r"trial-(\d{4})(\.recovered)?\.mcap(\.partial)?$")
+# trial-0003.mcap, trial-0003.r2.mcap (a re-run), trial-0003.r2.mcap.partial (crashed),
+# trial-0003.recovered.mcap (rebuilt from a crash)
+_TRIAL = re.compile(r"trial-(\d{4})(?:\.r(\d+))?\.(mcap|mcap\.partial|recovered\.mcap)")
 
 
 @dataclass(frozen=True)
@@ -64,55 +66,83 @@ class TrialSource:
         return f"{self.session_name}/trial-{self.trial:04d}"
 
 
+def trial_files_by_kind(session_dir: Path) -> dict[int, dict[str, list[Path]]]:
+    """Per trial number, its files by kind (`final`, `partial`, `recovered`), oldest first."""
+    found: dict[int, dict[str, list[tuple[int, Path]]]] = {}
+    for p in Path(session_dir).iterdir():
+        m = _TRIAL.fullmatch(p.name)
+        if m:
+            kind = {"mcap": "final", "mcap.partial": "partial"}.get(m.group(3), "recovered")
+            attempt = int(m.group(2) or 1)
+            found.setdefault(int(m.group(1)), {}).setdefault(kind, []).append((attempt, p))
+    return {
+        n: {kind: [p for _, p in sorted(files)] for kind, files in kinds.items()}
+        for n, kinds in found.items()
+    }
+
+
+def finished_trials(session_dir: Path) -> list[tuple[int, Path]]:
+    """(number, file) of each trial's newest finished attempt, which supersedes the others."""
+    return [
+        (n, kinds["final"][-1])
+        for n, kinds in sorted(trial_files_by_kind(session_dir).items())
+        if kinds.get("final")
+    ]
+
+
 def discover(session_dir: Path) -> list[TrialSource]:
     """Every trial the session folder or its journal knows of, each checked cheaply."""
     session = open_session(session_dir)
     uid = str(session.record.get("uid", ""))
     if not uid:
         raise DatasetError(f"{session.path}: session.json has no uid")
-    journal = session.journal.entries()
-    finished = {
-        e["trial"]: e for e in journal if e.get("kind") == "trial_finished" and "trial" in e
-    }
-    aborted = {e["trial"]: e for e in journal if e.get("kind") == "trial_aborted" and "trial" in e}
-    started = {e["trial"] for e in journal if e.get("kind") == "trial_started" and "trial" in e}
-    files: dict[int, dict[str, Path]] = {}
-    for p in session.path.iterdir():
-        m = _TRIAL.fullmatch(p.name)
-        if m:
-            kind = "partial" if m.group(3) else ("recovered" if m.group(2) else "final")
-            files.setdefault(int(m.group(1)), {})[kind] = p
+    by_file: dict[str, dict] = {}  # the journal's last word on each finished file
+    started = set()
+    for e in session.journal.entries():
+        if e.get("kind") in ("trial_finished", "trial_aborted") and e.get("file"):
+            by_file[e["file"]] = e
+        elif e.get("kind") == "trial_started" and "trial" in e:
+            started.add(int(e["trial"]))
+    files = trial_files_by_kind(session.path)
     out = []
     for n in sorted(set(files) | started):
         found = files.get(n, {})
-        src = TrialSource(session.path, session.path.name, uid, n, found.get("final"))
-        if n in finished:
-            src.journal_sha256 = finished[n].get("sha256")
+        final = found.get("final", [])
+        src = TrialSource(session.path, session.path.name, uid, n, final[-1] if final else None)
         out.append(src)
         if src.path is None:
-            if "recovered" in found:
+            if found.get("recovered"):
                 src.problem = "crashed mid-trial (only a recovered copy); not used for datasets"
-            elif "partial" in found:
+            elif found.get("partial"):
                 src.problem = "crashed mid-trial (only a .partial); recover it with `rig recover`"
             else:
                 src.problem = "started in the journal but its file is missing"
             continue
-        if n in aborted:
-            reason = aborted[n].get("reason") or "no reason given"
-            src.problem = f"aborted during recording ({reason})"
+        entry = by_file.get(src.path.name, {})
+        src.journal_sha256 = entry.get("sha256") or None
+        if entry.get("kind") == "trial_aborted":
+            src.problem = f"aborted during recording ({entry.get('reason') or 'no reason given'})"
+            continue
+        if entry.get("qa") == "fail":
+            src.problem = f"failed QA when recorded ({entry.get('qa_reason') or 'no reason given'})"
             continue
         try:
             src.labels = read_labels(session.path, n)
         except LabelError as e:
             src.problem = f"labels cannot be read: {e}"
             continue
-        if src.labels is not None:
-            src.labels_path = label_path(session.path, n)
         if src.labels is None:
             src.problem = f"has no labels; run `rig label {session.path}`"
-        elif src.labels.qa == "fail":
+            continue
+        src.labels_path = label_path(session.path, n)
+        if src.labels.qa == "fail":
             note = f": {src.labels.note}" if src.labels.note else ""
             src.problem = f"rejected by {src.labels.labeller} in review{note}"
+        elif src.labels.file != src.path.name:
+            src.problem = (
+                f"its labels are for {src.labels.file}, not the newest attempt "
+                f"{src.path.name}; label it again"
+            )
     return out
 
 
@@ -129,6 +159,8 @@ def qa_problems(trial: TrialData, source: TrialSource, sha256: str, qa: QAConfig
     status = trial.outcome.get("status", "")
     if status and status != "complete":
         out.append(f"recording {status} ({trial.outcome.get('reason') or 'no reason given'})")
+    if trial.outcome.get("qa") == "fail":
+        out.append(f"failed QA when recorded ({trial.outcome.get('qa_reason') or 'no reason'})")
     for topic in qa.required_topics:
         if trial.topics.get(topic, 0) == 0:
             out.append(f"missing topic {topic}")

@@ -1,0 +1,69 @@
+"""The gripper valve and the release magnet on the sensor board's digital outputs."""
+
+from typing import Literal
+
+from rig.board import protocol as wire
+from rig.board.faults import BoardError
+from rig.errors import ConfigError, NotConnectedError
+
+_BITS = {"valve": wire.OUTPUT_VALVE, "magnet": wire.OUTPUT_MAGNET}
+
+
+class BoardOutput:
+    """One of the board's two outputs, as a `DigitalOutput`: idempotent engage / release.
+
+    The board drives the pin; the driver repeats the command every 100 ms, and the
+    firmware falls back to its safe state 500 ms after the host goes quiet.
+    """
+
+    def __init__(
+        self,
+        board,
+        which: Literal["valve", "magnet"],
+        safe_state: Literal["engaged", "released"] | None = None,
+    ) -> None:
+        if which not in _BITS:
+            raise ConfigError(f"board output {which!r}: use 'valve' or 'magnet'")
+        self.board = board
+        self.which = which
+        self.safe_state = safe_state
+        self.name = f"sensor board {which} output"
+        self._bit = _BITS[which]
+        self._connected = False
+
+    def connect(self) -> None:
+        """Connect the board if needed and check that its firmware drives this output."""
+        if not self.board.connected:
+            self.board.connect()
+        hello = self.board.hello
+        if not hello.features & wire.FEATURE_OUTPUTS:
+            raise BoardError(
+                f"the firmware was built without outputs, so it cannot drive the {self.which}",
+                "rebuild it with RIG_OUTPUTS=1 or move the output to the arm's GPIO",
+            )
+        firmware_safe = "engaged" if hello.safe_outputs & self._bit else "released"
+        if self.safe_state is not None and self.safe_state != firmware_safe:
+            raise ConfigError(
+                f"outputs.{self.which}.safe_state is {self.safe_state!r} but the firmware's is "
+                f"{firmware_safe!r}; change the rig file or rebuild with RIG_SAFE_OUTPUTS"
+            )
+        self._connected = True
+
+    def close(self) -> None:
+        self._connected = False
+
+    def engage(self) -> None:
+        self._require()
+        self.board.set_output(self._bit, True)
+
+    def release(self) -> None:
+        self._require()
+        self.board.set_output(self._bit, False)
+
+    @property
+    def engaged(self) -> bool:
+        return bool(self.board.outputs & self._bit)
+
+    def _require(self) -> None:
+        if not self._connected:
+            raise NotConnectedError(self.name)
