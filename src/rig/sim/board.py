@@ -1,8 +1,9 @@
 """The sensor board as the world drives it: three MPU6050s, IR, tension, tactile at 150 Hz.
 
 Signals are produced as the real devices would digitise them (i16 IMU counts at ±4 g /
-±500 °/s with bias and noise, 10-bit ADC counts through the paper's dividers) and
-converted to SI by the same functions the real driver uses.
+±500 °/s with bias and noise, 10-bit ADC counts through the paper's dividers) by
+`raw_counts`, and converted to SI by `measure`. The pty board simulator sends the same
+raw counts over the real wire format, so the real driver sees this physics too.
 """
 
 import math
@@ -10,12 +11,12 @@ import math
 import numpy as np
 
 from rig import units
-from rig.features import Feature
+from rig.board.features import BOARD_FEATURES, IMU_NAMES
 from rig.samples import BoardReading
 from rig.sim.stream import SimStream
 from rig.sim.world import SimWorld
 
-IMU_NAMES = ("left_finger", "right_finger", "body")
+__all__ = ["IMU_NAMES", "SimSensorBoard", "fsr_counts"]
 ACCEL_NOISE_COUNTS = 27.0
 GYRO_NOISE_COUNTS = 2.7
 ADC_NOISE_COUNTS = 0.8
@@ -55,15 +56,7 @@ class SimSensorBoard(SimStream):
     topic = "/board"
     message_type = BoardReading
     name = "simulated sensor board"
-    features = (
-        Feature(
-            "accel", "float32", (3, 3), "m/s^2", "specific force per IMU: " + ", ".join(IMU_NAMES)
-        ),
-        Feature("gyro", "float32", (3, 3), "rad/s", "angular rate per IMU"),
-        Feature("ir", "uint16", (), "counts", "IR reflectance, ITR20001/T with 480 Ω"),
-        Feature("tension", "uint16", (), "counts", "tension FSR 402 with 10 kΩ"),
-        Feature("tactile", "uint16", (), "counts", "tactile FSR 400 with 10 kΩ"),
-    )
+    features = BOARD_FEATURES
 
     def __init__(self, world: SimWorld, rate_hz: float = 150.0, clock_drift_ppm: float = 2000.0):
         super().__init__(world, rate_hz)
@@ -80,7 +73,31 @@ class SimSensorBoard(SimStream):
         self._theta = 0.0
         self._phi = 0.0
 
+    @property
+    def bias_counts(self) -> np.ndarray:
+        """This board's true IMU biases [3][6] in counts, which a calibration should find."""
+        return np.concatenate([self._accel_bias, self._gyro_bias], axis=1)
+
     def measure(self, t_ns: int) -> BoardReading:
+        imu, (ir, tension, tactile) = self.raw_counts(t_ns)
+        self._seq = (self._seq + 1) & 0xFFFF
+        device_us = (self._boot_us + int(t_ns * (1 + self.clock_drift_ppm * 1e-6)) // 1000) % 2**32
+        scale_a = units.GRAVITY_M_S2 / units.ACCEL_LSB_PER_G
+        scale_g = math.radians(1.0 / units.GYRO_LSB_PER_DPS)
+        return BoardReading(
+            seq=self._seq,
+            device_time_us=device_us,
+            accel=np.round(imu[:, :3] * scale_a, 5).tolist(),
+            gyro=np.round(imu[:, 3:] * scale_g, 6).tolist(),
+            ir=ir,
+            tension=tension,
+            tactile=tactile,
+        )
+
+    def raw_counts(self, t_ns: int) -> tuple[np.ndarray, tuple[int, int, int]]:
+        """What the board digitises at `t_ns`: IMU counts [3][6] (ax..gz) and IR, tension,
+        tactile ADC counts. Call once per sample period, in order: the fingers' filters and
+        the world's noise advance with each call."""
         w = self.world
         g = w.grasp
         rng = w.noise
@@ -144,20 +161,8 @@ class SimSensorBoard(SimStream):
             32767,
         )
 
-        ir, tension, tactile = self._adc(rng)
-        self._seq = (self._seq + 1) & 0xFFFF
-        device_us = (self._boot_us + int(t_ns * (1 + self.clock_drift_ppm * 1e-6)) // 1000) % 2**32
-        scale_a = units.GRAVITY_M_S2 / units.ACCEL_LSB_PER_G
-        scale_g = math.radians(1.0 / units.GYRO_LSB_PER_DPS)
-        return BoardReading(
-            seq=self._seq,
-            device_time_us=device_us,
-            accel=np.round(accel_counts * scale_a, 5).tolist(),
-            gyro=np.round(gyro_counts * scale_g, 6).tolist(),
-            ir=ir,
-            tension=tension,
-            tactile=tactile,
-        )
+        imu = np.concatenate([accel_counts, gyro_counts], axis=1).astype(np.int64)
+        return imu, self._adc(rng)
 
     def _adc(self, rng) -> tuple[int, int, int]:
         g = self.world.grasp
