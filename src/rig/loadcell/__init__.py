@@ -1,0 +1,13 @@
+"""The real load-cell backends: the bridge ADC on the sensor board, and a serial amplifier."""
+
+from rig.loadcell.board_adc import BoardAdcLoadCell
+from rig.loadcell.errors import LoadCellDisconnected, LoadCellError, LoadCellStalled
+from rig.loadcell.serial_amplifier import SerialLoadCell
+
+__all__ = [
+    "BoardAdcLoadCell",
+    "LoadCellDisconnected",
+    "LoadCellError",
+    "LoadCellStalled",
+    "SerialLoadCell",
+]
