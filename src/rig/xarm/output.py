@@ -1,0 +1,99 @@
+"""A digital output of the xArm controller or its tool flange: the valve or the magnet."""
+
+from typing import Literal
+
+from rig.errors import ConfigError, NotConnectedError
+from rig.xarm import sdk
+from rig.xarm.arm import XArm
+
+Kind = Literal["xarm_controller_gpio", "xarm_tool_gpio"]
+_PINS = {"xarm_controller_gpio": range(16), "xarm_tool_gpio": range(5)}
+
+
+class XArmOutput:
+    """One output pin, written through the XArm's own SDK connection.
+
+    `xarm_controller_gpio` pins 0–7 are CO0–CO7 and 8–15 are DO0–DO7 on the control box;
+    `xarm_tool_gpio` pins 0–4 are the tool flange's outputs. `engaged` is the state this
+    process last commanded (False until the first engage() or release()): the runner sets
+    both outputs explicitly at the start of every trial and in `Rig.safe_stop()`.
+    """
+
+    def __init__(
+        self,
+        arm: XArm,
+        kind: Kind,
+        pin: int,
+        active_high: bool = True,
+        name: str = "xArm digital output",
+    ) -> None:
+        if kind not in _PINS:
+            raise ConfigError(f"{name}: kind must be one of {sorted(_PINS)}, not {kind!r}")
+        if pin not in _PINS[kind]:
+            pins = _PINS[kind]
+            raise ConfigError(
+                f"{name}: pin {pin} does not exist on {kind} (use {pins.start}–{pins.stop - 1})"
+            )
+        self.arm = arm
+        self.kind = kind
+        self.pin = pin
+        self.active_high = active_high
+        self.name = name
+        self._connected = False
+        self._engaged = False
+
+    def connect(self) -> None:
+        """Tell the controller to leave this output alone when the arm stops."""
+        api = self._api()
+        # Off on purpose. With reset-when-stop on, the controller drops these outputs on
+        # every stop: a collision (C31), the E-stop path, and the set_state(4) our own
+        # stop() sends on every abort. That would open the magnet and drop the tomato (its
+        # safe state is "engaged"), and with active_high = false it would *energise* an
+        # output instead. Rig.safe_stop() puts each output in its configured safe state
+        # explicitly right after stopping the arm, so nothing is left to the controller.
+        if self.kind == "xarm_controller_gpio":
+            sdk.call("config_cgpio_reset_when_stop(False)", api.config_cgpio_reset_when_stop, False)
+        else:
+            sdk.call("config_tgpio_reset_when_stop(False)", api.config_tgpio_reset_when_stop, False)
+        self._connected = True
+
+    def close(self) -> None:
+        self._connected = False
+
+    def __enter__(self) -> "XArmOutput":
+        self.connect()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def engage(self) -> None:
+        self._write(True)
+
+    def release(self) -> None:
+        self._write(False)
+
+    @property
+    def engaged(self) -> bool:
+        return self._engaged
+
+    def _write(self, engaged: bool) -> None:
+        if not self._connected:
+            raise NotConnectedError(self.name)
+        api = self._api()
+        level = int(engaged == self.active_high)
+        # sync=False: the default sync=True queues the change behind earlier moves, so the
+        # valve would close (or the magnet release) only after the pull had finished
+        if self.kind == "xarm_controller_gpio":
+            action = f"set_cgpio_digital({self.pin}, {level}) for the {self.name}"
+            sdk.call(action, api.set_cgpio_digital, self.pin, level, sync=False)
+        else:
+            action = f"set_tgpio_digital({self.pin}, {level}) for the {self.name}"
+            sdk.call(action, api.set_tgpio_digital, self.pin, level, sync=False)
+        self._engaged = engaged
+
+    def _api(self):
+        try:
+            return self.arm.sdk
+        except NotConnectedError:
+            raise NotConnectedError(f"the xArm that the {self.name} is wired to") from None

@@ -1,0 +1,106 @@
+"""The few things we do with xarm-python-sdk itself: open it lazily, and check its return codes."""
+
+import socket
+from collections.abc import Callable
+
+from rig.xarm.errors import XArmError, controller_error, sdk_error
+
+# clean_error()/clean_warn() hand back the raw reply status: 1 or 2 while an error or a
+# warning is still latched (an E-stop still pressed). The error check that follows the
+# start-up sequence says which, with its own hint, so these two do not fail on their own.
+LATCHED = (0, 1, 2)
+
+
+def open_sdk(ip: str):
+    """Connect an `XArmAPI` to `ip`; raise XArmError when the controller cannot be reached.
+
+    The SDK is imported here and nowhere else: importing it prints its version and makes a
+    log folder, and each of its sockets calls `socket.setdefaulttimeout(1)` for the whole
+    process. We put the previous default back once it has connected, so no other socket
+    of the suite inherits a one-second timeout (the SDK's own sockets set theirs
+    explicitly; a report socket it reopens later sets the default again, which we cannot
+    prevent without patching it).
+    """
+    from xarm.wrapper import XArmAPI
+
+    # forbid_uds: otherwise the SDK silently talks to /tmp/xarmcontroller_uds_502 whenever
+    # that file exists, whatever ip was given. do_not_open, then connect(): when connecting
+    # fails we still hold the object, and disconnect() closes the socket of the attempt.
+    api = XArmAPI(ip, is_radian=False, forbid_uds=True, do_not_open=True)
+    previous = socket.getdefaulttimeout()
+    try:
+        api.connect()
+        return api
+    except Exception as e:  # noqa: BLE001 - the SDK raises bare Exception on a failed connect
+        api.disconnect()
+        raise XArmError(
+            -1,
+            "sdk",
+            f"cannot connect to the controller at {ip}: {e}",
+            hint=f"check that the control box is on and that `ping {ip}` answers, that the "
+            "arm's IP in the rig file is right, and that no other program (xArm Studio) "
+            "holds the arm",
+        ) from e
+    finally:
+        socket.setdefaulttimeout(previous)
+
+
+def sdk_version() -> str:
+    from xarm.version import __version__
+
+    return __version__
+
+
+def call(action: str, fn: Callable[..., int], *args, ok: tuple[int, ...] = (0,), **kwargs) -> int:
+    """Call an SDK function that returns a code; raise XArmError unless the code is in `ok`."""
+    code = fn(*args, **kwargs)
+    if code not in ok:
+        raise sdk_error(code, action)
+    return code
+
+
+def raise_controller_error(api, action: str) -> tuple[int, int]:
+    """Re-read the error register (the SDK's cache is 5 Hz); raise if it holds an error."""
+    code, (error, warning) = api.get_err_warn_code()
+    if code != 0:
+        raise sdk_error(code, f"get_err_warn_code() {action}")
+    if error:
+        raise controller_error(error, action)
+    return error, warning
+
+
+def enable(api) -> None:
+    """The start-up sequence: clear warnings and errors, enable, position mode, state 0."""
+    call("clean_warn", api.clean_warn, ok=LATCHED)
+    call("clean_error", api.clean_error, ok=LATCHED)
+    call("motion_enable(True)", api.motion_enable, True)
+    call("set_mode(0)", api.set_mode, 0)
+    call("set_state(0)", api.set_state, 0)
+
+
+def halt_reason(api) -> XArmError:
+    """Why the controller stopped a line we did not stop (30003 carries no error codes)."""
+    code, (error, _warning) = api.get_err_warn_code()
+    if code != 0:
+        return sdk_error(code, "get_err_warn_code() after the arm stopped")
+    if error:
+        return controller_error(error, "the controller stopped the motion")
+    return XArmError(
+        -9,
+        "sdk",
+        "the controller stopped the motion with no error code",
+        hint="another client (xArm Studio, the pendant, a script) may have stopped it",
+    )
+
+
+def describe(api) -> dict[str, str]:
+    """Firmware, serial numbers and SDK version of a connected `XArmAPI`."""
+    major, minor, revision = api.version_number
+    return {
+        "firmware": f"{major}.{minor}.{revision}",
+        "version_string": str(api.version),
+        "robot_sn": str(api.sn),
+        "control_box_sn": str(api.control_box_sn),
+        "axis": str(api.axis),
+        "sdk": sdk_version(),
+    }
