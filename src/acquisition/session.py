@@ -1,11 +1,18 @@
 """Session folders: `sessions/<UTC time>_<protocol>/` with session.json and the journal.
 
-Nothing here ever overwrites or deletes: a new session always gets a new folder.
+Nothing here ever overwrites or deletes: a new session always gets a new folder, and a
+re-run of a trial is a new file. Trial k's first attempt is `trial-000k.mcap`, its n-th
+`trial-000k.rN.mcap`; the newest finished attempt supersedes the older ones, which stay
+on disk (the journal says which file superseded which).
 """
 
+import fcntl
 import json
 import os
+import re
 import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -14,6 +21,33 @@ from acquisition.journal import Journal
 from rig.errors import ConfigError, RecordingError
 
 SESSION_FILE = "session.json"
+# trial-0003.mcap, trial-0003.r2.mcap, trial-0003.r2.mcap.partial, trial-0003.recovered.mcap
+_TRIAL_NAME = re.compile(r"^trial-(\d{4})(?:\.r(\d+))?\.(mcap|mcap\.partial|recovered\.mcap)$")
+
+
+@dataclass(frozen=True)
+class TrialAttempt:
+    """One file of one attempt at a trial: finished, crashed (`partial`) or `recovered`."""
+
+    index: int
+    attempt: int
+    path: Path
+
+    @property
+    def state(self) -> str:
+        """`finished`, `partial` or `recovered`."""
+        name = self.path.name
+        if name.endswith(".partial"):
+            return "partial"
+        return "recovered" if name.endswith(".recovered.mcap") else "finished"
+
+
+def parse_trial_name(name: str) -> tuple[int, int, str] | None:
+    """(trial index, attempt, kind) of a trial file name; None for anything else."""
+    m = _TRIAL_NAME.match(name)
+    if m is None:
+        return None
+    return int(m[1]), int(m[2] or 1), m[3]
 
 
 @dataclass
@@ -27,11 +61,63 @@ class Session:
     def journal(self) -> Journal:
         return Journal(self.path / "journal.jsonl")
 
-    def trial_path(self, index: int) -> Path:
-        return self.path / f"trial-{index:04d}.mcap"
+    def trial_path(self, index: int, attempt: int = 1) -> Path:
+        """Where attempt `attempt` of trial `index` is (or will be) finished."""
+        suffix = "" if attempt == 1 else f".r{attempt}"
+        return self.path / f"trial-{index:04d}{suffix}.mcap"
+
+    def attempts(self, index: int | None = None) -> list[TrialAttempt]:
+        """Every trial file on disk (of trial `index`), in trial and attempt order."""
+        out = []
+        for p in self.path.glob("trial-*"):
+            parsed = parse_trial_name(p.name)
+            if parsed and (index is None or parsed[0] == index):
+                out.append(TrialAttempt(parsed[0], parsed[1], p))
+        order = {"finished": 0, "partial": 1, "recovered": 2}
+        return sorted(out, key=lambda a: (a.index, a.attempt, order[a.state]))
+
+    def next_trial_path(self, index: int) -> Path:
+        """The file for a new attempt at trial `index`: never one that exists in any form."""
+        tried = [a.attempt for a in self.attempts(index)]
+        return self.trial_path(index, max(tried, default=0) + 1)
+
+    def latest_attempt(self, index: int) -> TrialAttempt | None:
+        """The newest attempt at trial `index`, crashed or not."""
+        attempts = self.attempts(index)
+        return attempts[-1] if attempts else None
 
     def trial_files(self) -> list[Path]:
-        return sorted(self.path.glob("trial-[0-9][0-9][0-9][0-9].mcap"))
+        """Per trial, its newest finished file: the one that supersedes the others."""
+        newest: dict[int, Path] = {}
+        for a in self.attempts():
+            if a.state == "finished":
+                newest[a.index] = a.path  # attempts come in order: the last one wins
+        return [newest[i] for i in sorted(newest)]
+
+    def superseded_files(self) -> list[Path]:
+        """Finished files that a newer finished attempt at the same trial supersedes."""
+        current = set(self.trial_files())
+        return [a.path for a in self.attempts() if a.state == "finished" and a.path not in current]
+
+    def partials(self) -> list[Path]:
+        """Trial files a crash left unfinished."""
+        return [a.path for a in self.attempts() if a.state == "partial"]
+
+    @contextmanager
+    def locked(self) -> Iterator["Session"]:
+        """Hold the session for one `rig run` at a time; the lock dies with the process."""
+        fd = os.open(self.path / SESSION_FILE, os.O_RDONLY)
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise RecordingError(
+                    f"{self.path} is in use by another `rig run`; let it finish or stop it "
+                    "(Ctrl-C) before resuming this session"
+                ) from None
+            yield self
+        finally:
+            os.close(fd)
 
 
 def create_session(parent: Path, protocol: str, record: dict) -> Session:
