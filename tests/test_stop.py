@@ -77,6 +77,7 @@ def test_sigterm_during_a_realtime_pull_stops_and_journals_why(tmp_path):
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
     assert "stopped: SIGTERM" in out
+    assert f"To go on: rig run --resume {journal.parent}" in out.replace("\n", "")
     session = open_session(journal.parent)
     last = session.journal.entries()[-1]
     assert last["kind"] == "session_stopped" and last["reason"] == "SIGTERM"

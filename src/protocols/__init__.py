@@ -1,11 +1,13 @@
-"""Protocols, their trial schedules, the trial runner and the headless progress view."""
+"""Protocols, their trial schedules, the trial runner, the headless view and the console."""
 
-from protocols.runner import RunStopped, TrialResult, TrialRunner
+from protocols.results import RunFault, RunStopped, TrialResult
+from protocols.runner import TrialRunner
 from protocols.schedule import Schedule, ScheduledTrial, build_schedule, seed_streams
 from protocols.spec import PROTOCOLS, TrialSpec, get_protocol
 
 __all__ = [
     "PROTOCOLS",
+    "RunFault",
     "RunStopped",
     "Schedule",
     "ScheduledTrial",

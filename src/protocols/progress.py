@@ -6,13 +6,13 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from protocols.runner import TrialResult
+from protocols.results import TrialResult
 
 
 class HeadlessProgress:
-    """Observer of a TrialRunner: trial k/N, phase, outcomes so far."""
+    """Observer of a TrialRunner: trial k/N, phase, outcomes so far, warnings as they come."""
 
-    def __init__(self, console: Console, total: int, first_trial: int = 1) -> None:
+    def __init__(self, console: Console, total: int, completed: int = 0) -> None:
         self.console = console
         self.outcomes: Counter[str] = Counter()
         self.progress = Progress(
@@ -26,7 +26,7 @@ class HeadlessProgress:
             transient=False,
         )
         self.task = self.progress.add_task(
-            "run", total=total, completed=first_trial - 1, phase="starting", outcomes=""
+            "run", total=total, completed=completed, phase="starting", outcomes=""
         )
 
     def __enter__(self) -> "HeadlessProgress":
@@ -37,31 +37,38 @@ class HeadlessProgress:
         self.progress.stop()
 
     def __call__(self, update: dict) -> None:
-        if update["type"] == "phase":
+        kind = update["type"]
+        if kind == "phase":
             self.progress.update(self.task, phase=update["phase"])
-        elif update["type"] == "trial_finished":
+        elif kind == "trial_finished":
             result: TrialResult = update["result"]
             self.outcomes[result.result] += 1
+            if result.qa == "fail":
+                self.outcomes["qa fail"] += 1
             text = "  ".join(f"{k} {v}" for k, v in sorted(self.outcomes.items()))
-            self.progress.update(self.task, advance=1, outcomes=text)
+            self.progress.update(self.task, advance=1 if result.good else 0, outcomes=text)
+        elif kind == "notice" and update.get("level") in ("warning", "error"):
+            self.progress.console.print(f"[yellow]{update['level']}:[/] {update['text']}")
 
 
 def summary_table(results: list[TrialResult]) -> Table:
-    """One row per trial and a totals row: what the session recorded."""
+    """One row per attempt and a totals caption: what the session recorded."""
     table = Table(title="session summary")
-    for col in ("trial", "status", "outcome", "slip", "seconds", "messages", "dropped", "gaps"):
-        table.add_column(
-            col, justify="left" if col in ("status", "outcome") else "right", no_wrap=True
-        )
+    columns = ("trial", "status", "outcome", "qa", "slip", "seconds", "messages")
+    for col in (*columns, "dropped", "gaps"):
+        left = col in ("status", "outcome", "qa")
+        table.add_column(col, justify="left" if left else "right", no_wrap=True)
     for r in results:
+        stats = r.stats
         table.add_row(
-            str(r.index),
+            f"{r.index}" + (f" r{r.attempt}" if r.attempt > 1 else ""),  # a re-run's file
             r.status,
             r.result,
+            r.qa or "-",
             "yes" if r.slipped else "",
             f"{r.duration_s:.2f}",
-            str(sum(r.stats.messages.values())),
-            str(sum(r.stats.dropped.values())),
+            str(sum(stats.messages.values())) if stats else "-",
+            str(sum(stats.dropped.values())) if stats else "-",
             str(r.gaps),
         )
     counts = Counter(r.result for r in results)

@@ -13,6 +13,13 @@ class TrialSpec:
     summary: str
     string_on_magnet: bool  # the string hangs from the release magnet, not a fixed point
     release_allowed: bool
+    # what a person does at the real rig each trial; the simulated operator does it in sim
+    operator_steps: tuple[str, ...] = ("seat the tomato",)
+
+    @property
+    def needs_person(self) -> bool:
+        """Whether the real rig needs someone at the console for this protocol."""
+        return bool(self.operator_steps)
 
 
 PROTOCOLS = {
@@ -27,6 +34,7 @@ PROTOCOLS = {
         "string on the release magnet: the operator releases when tension is high",
         string_on_magnet=True,
         release_allowed=True,
+        operator_steps=("seat the tomato", "fire the release"),
     ),
 }
 

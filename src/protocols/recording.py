@@ -1,0 +1,143 @@
+"""One attempt's recording: its recorder, what feeds it, and what it adds up to."""
+
+import json
+
+from acquisition import TrialRecorder, channel_for_stream, events_channel
+from protocols.health import RecordingSink
+from protocols.outcome import TrialTally
+from protocols.qa import quality_gate
+from protocols.results import TrialResult, describe
+from rig.config import QaConfig
+from rig.errors import RecordingError
+
+
+class TrialRecording:
+    """Starts the recorder of one attempt; `finish` turns it into a TrialResult."""
+
+    def __init__(self, rig, path, metadata: dict[str, str], rig_text: str, block: bool) -> None:
+        self.rig = rig
+        self.tally = TrialTally()
+        cfg = rig.config.recording
+        self.recorder = TrialRecorder(
+            path,
+            [channel_for_stream(s) for s in rig.streams] + [events_channel()],
+            metadata=metadata,
+            attachments={"rig.toml": rig_text.encode()},
+            compression=cfg.compression,
+            chunk_size=cfg.chunk_size,
+            fsync_interval_s=cfg.fsync_interval_s,
+            block_when_full=block,
+        ).start()
+        self.sink = RecordingSink(self.recorder)
+        self.start_ns = rig.clock.now_ns()
+        self._unsubscribe: list = []
+
+    def subscribe(self) -> None:
+        self.start_ns = self.rig.clock.now_ns()
+        for s in self.rig.streams:
+            self._unsubscribe += [s.subscribe(self.sink), s.subscribe(self.tally)]
+
+    def unsubscribe(self) -> None:
+        for u in self._unsubscribe:
+            u()
+        self._unsubscribe = []
+
+    def finish(
+        self,
+        index: int,
+        attempt: int,
+        status: str,
+        reason: str,
+        qa: QaConfig,
+        release_ns: int | None,
+        notes: list[str],
+        specimen_id: str,
+    ) -> tuple[TrialResult, RecordingError | None]:
+        """Judge, write the outcome, finish the file; a recording error leaves the partial."""
+        tally = self.tally
+        duration = (self.rig.clock.now_ns() - self.start_ns) / 1e9
+        verdict = (
+            quality_gate(self.rig.streams, tally, self.recorder.dropped, qa)
+            if status == "complete"
+            else None
+        )
+        outcome = {
+            "status": status,
+            "reason": reason,
+            "result": tally.result() if status == "complete" else "aborted",
+            "slipped": str(tally.slipped).lower(),
+            "truth_states": ",".join(tally.truth_states),
+            "sequence_gaps": str(tally.sequence_gaps),
+            "duration_s": f"{duration:.3f}",
+            "release_time_ns": str(release_ns) if release_ns else "",
+            "qa": verdict.label if verdict else "",
+            "qa_reason": verdict.reason if verdict else "",
+            "notes": json.dumps(notes),
+            "attempt": str(attempt),
+        }
+        stats, error = None, None
+        try:
+            stats = self.recorder.finish(outcome)
+        except RecordingError as e:  # the partial stays on disk; recovery can read it
+            error = e
+        failed = error is not None
+        result = TrialResult(
+            index=index,
+            status="aborted" if failed else status,
+            result="aborted" if failed else outcome["result"],
+            slipped=tally.slipped,
+            duration_s=duration,
+            stats=stats,
+            gaps=tally.sequence_gaps,
+            release_ns=release_ns,
+            attempt=attempt,
+            file=self.recorder.partial_path.name if failed else self.recorder.path.name,
+            qa="" if failed else outcome["qa"],
+            qa_reason="" if failed else outcome["qa_reason"],
+            reason=describe(error) if failed and not reason else reason,
+            notes=list(notes),
+            specimen_id=specimen_id,
+        )
+        return result, error
+
+    def journal_entry(self, result: TrialResult, supersedes: str) -> dict:
+        stats = result.stats
+        return {
+            "trial": result.index,
+            "attempt": result.attempt,
+            "file": result.file,
+            "sha256": stats.sha256 if stats else "",
+            "result": result.result,
+            "slipped": result.slipped,
+            "reason": result.reason,
+            "qa": result.qa,
+            "qa_reason": result.qa_reason,
+            "notes": result.notes,
+            "specimen_id": result.specimen_id,
+            "supersedes": supersedes,
+            "messages": stats.messages if stats else dict(self.tally.messages),
+            "dropped": stats.dropped if stats else self.recorder.dropped,
+        }
+
+
+def trial_metadata(
+    trial, attempt: int, supersedes: str, protocol: str, session, seed: int, specimen_id: str
+) -> dict[str, str]:
+    """The `trial` metadata record: the drawn pull, the specimen, which file it replaces."""
+    meta = {
+        "trial": str(trial.index),
+        "attempt": str(attempt),
+        "supersedes": supersedes,
+        "protocol": protocol,
+        "session_uid": session.record["uid"],
+        "seed": str(seed),
+        "specimen_id": specimen_id,
+        "planner": trial.pull_trajectory.planner,
+        "start_pose": ",".join(f"{v:g}" for v in trial.pull_trajectory.start.as_list()),
+        "target_pose": ",".join(f"{v:g}" for v in trial.pull_trajectory.end.as_list()),
+        "duration_s": f"{trial.pull_trajectory.duration_s:.4f}",
+    }
+    meta.update({k: f"{v:g}" for k, v in trial.pull.as_dict().items()})
+    if trial.specimen:
+        meta.update({f"specimen.{k}": f"{v:g}" for k, v in trial.specimen.items()})
+    return meta
