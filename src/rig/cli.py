@@ -33,10 +33,11 @@ def _parser() -> argparse.ArgumentParser:
         "run",
         help="run a protocol and record one MCAP file per trial",
         description="Run N trials of a protocol; each run makes a new session "
-        "folder under --out and never overwrites anything.",
+        "folder under --out and never overwrites anything. In a terminal it opens the "
+        "operator console; --headless (or no terminal, or CI) shows a progress bar instead.",
     )
-    run.add_argument("--protocol", required=True, help="slip or pick (see `rig protocols`)")
-    run.add_argument("--n", type=int, required=True, help="number of trials")
+    run.add_argument("--protocol", help="slip or pick (see `rig protocols`)")
+    run.add_argument("--n", type=int, help="number of trials")
     run.add_argument("--rig", type=Path, help="rig file (default: the built-in simulated rig)")
     run.add_argument(
         "--sim",
@@ -56,7 +57,20 @@ def _parser() -> argparse.ArgumentParser:
         help="print each trial's pull, duration and peaks; move and record nothing",
     )
     run.add_argument(
-        "--realtime", action="store_true", help="pace the simulated rig to the wall clock"
+        "--realtime",
+        action="store_true",
+        help="pace the simulated rig to the wall clock (the console always does)",
+    )
+    run.add_argument(
+        "--headless",
+        action="store_true",
+        help="no console: a progress bar, and the simulated operator on the simulated rig",
+    )
+    run.add_argument(
+        "--resume",
+        type=Path,
+        metavar="SESSION",
+        help="continue SESSION's schedule from its first trial not completed",
     )
     run.set_defaults(handler=_run)
 

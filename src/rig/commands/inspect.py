@@ -1,4 +1,4 @@
-"""`rig inspect SESSION`: per trial, what was recorded and how well."""
+"""`rig inspect SESSION`: per trial, what was recorded and how well, and what superseded what."""
 
 from pathlib import Path
 
@@ -19,27 +19,61 @@ def inspect_command(path: Path, console: Console) -> int:
     files = session.trial_files()
     for file in files:
         console.print(_trial_table(file))
-    partials = sorted(session.path.glob("trial-*.mcap.partial"))
+    current = {file.name for file in files}
+    for attempt in session.attempts():
+        if attempt.state != "finished" or attempt.path.name in current:
+            continue
+        newer = next(
+            a.path.name
+            for a in reversed(session.attempts(attempt.index))
+            if a.state == "finished" and a.path.name in current
+        )
+        status = open_trial(attempt.path).metadata.get("outcome", {}).get("status", "?")
+        console.print(
+            f"[dim]{attempt.path.name}[/]: {status}, superseded by {newer} (kept on disk)"
+        )
+    partials = session.partials()
     for partial in partials:
         recovered = partial.with_name(partial.name.replace(".mcap.partial", ".recovered.mcap"))
         state = f"recovered as {recovered.name}" if recovered.exists() else "run `rig recover`"
         console.print(f"[yellow]{partial.name}[/]: crashed mid-trial, kept untouched; {state}")
+    missing = [i for i in range(1, int(record.get("n", 0)) + 1) if not session.attempts(i)]
+    good = [f for f in files if _good(f)]
+    console.print(
+        f"{len(good)} of {record['n']} trials complete and passed QA"
+        + (f"; never started: {', '.join(map(str, missing))}" if missing else "")
+    )
     if not files and not partials:
         console.print("no trials recorded yet")
     return 0
 
 
+def _good(file: Path) -> bool:
+    outcome = open_trial(file).metadata.get("outcome", {})
+    return outcome.get("status") == "complete" and outcome.get("qa") != "fail"
+
+
 def _trial_table(file: Path) -> Table:
     trial = open_trial(file)
     outcome = trial.metadata.get("outcome", {})
+    meta = trial.metadata.get("trial", {})
     timing = topic_timing(file)
+    qa = outcome.get("qa", "")
     title = (
         f"{file.name}: {outcome.get('status', '?')}, outcome {outcome.get('result', '?')}"
         f"{' after slip' if outcome.get('slipped') == 'true' else ''}, "
         f"{float(outcome.get('duration_s', 'nan')):.2f} s, "
         f"sequence gaps {outcome.get('sequence_gaps', '?')}"
+        + (f", QA {qa}" if qa else "")
+        + (f" ({outcome['qa_reason']})" if outcome.get("qa_reason") else "")
+        + (f", reason: {outcome['reason']}" if outcome.get("reason") else "")
+        + (f", tomato {meta['specimen_id']}" if meta.get("specimen_id") else "")
+        + (f", supersedes {meta['supersedes']}" if meta.get("supersedes") else "")
     )
-    table = Table(title=title, title_justify="left")
+    notes = outcome.get("notes", "[]")
+    table = Table(title=title, title_justify="left", caption_justify="left")
+    if notes not in ("", "[]"):
+        table.caption = f"notes: {notes}"
     for col in ("topic", "messages", "rate Hz", "nominal Hz", "dropped"):
         table.add_column(col, justify="left" if col == "topic" else "right")
     for topic, count in sorted(trial.topics.items()):

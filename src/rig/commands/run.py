@@ -1,9 +1,16 @@
-"""`rig run`: draw the schedule, open a session, run the trials, print the summary."""
+"""`rig run`: draw the schedule, open a session, run the trials, print the summary.
 
+Also `rig run --resume SESSION`, and the choice between the operator console and the
+headless progress bar. Every way out leaves the rig stopped and safe and says how to go on.
+"""
+
+import json
+import os
 import platform
 import secrets
 import signal
 import subprocess
+import sys
 import threading
 from dataclasses import dataclass
 from importlib import metadata
@@ -12,11 +19,12 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from acquisition import create_session
-from protocols import RunStopped, TrialRunner, build_schedule, get_protocol, seed_streams
+from acquisition import create_session, open_session
+from protocols import RunFault, RunStopped, TrialRunner, build_schedule, get_protocol, seed_streams
 from protocols.progress import HeadlessProgress, summary_table
-from rig.config import BUILTIN_SIM_RIG, load_rig
-from rig.errors import ConfigError
+from protocols.resume import plan_resume
+from rig.config import BUILTIN_SIM_RIG, RigConfig, load_rig
+from rig.errors import ConfigError, RigError
 from rig.factory import build_rig
 
 PACKAGES = (
@@ -32,6 +40,21 @@ PACKAGES = (
 
 
 def run_command(args, console: Console) -> int:
+    interactive = _console_wanted(args)
+    if args.resume is not None:
+        _refuse_options_with_resume(args)
+        session = open_session(args.resume)
+        with session.locked():
+            prepared = prepare_resume(
+                session, console, realtime=args.realtime, interactive=interactive
+            )
+            if prepared is None:
+                return 0
+            return _run(prepared, console, interactive)
+    if args.protocol is None or args.n is None:
+        raise ConfigError(
+            "--protocol and --n are needed to start a session (or --resume SESSION to continue one)"
+        )
     protocol = get_protocol(args.protocol)
     if args.n < 1:
         raise ConfigError(f"--n must be at least 1, got {args.n}")
@@ -61,52 +84,142 @@ def run_command(args, console: Console) -> int:
         args.n,
         seed,
         args.out,
-        realtime=args.realtime,
+        # a person at the console needs the simulated rig at the pace of the wall clock
+        realtime=args.realtime or (interactive and config.is_simulated),
         schedule=schedule,
         specimens=specimens,
+        interactive=interactive,
     )
-    rig, session = prepared.rig, prepared.session
-    console.print(f"session: {session.path}  seed {seed}")
-    progress = HeadlessProgress(console, args.n)
-    runner = prepared.runner
-    runner.observers.append(progress)
-    outcome: dict = {}
+    console.print(f"session: {prepared.session.path}  seed {seed}")
+    with prepared.session.locked():
+        return _run(prepared, console, interactive)
 
-    def work():
-        try:
-            outcome["results"] = runner.run()
-        except BaseException as e:  # handed to the main thread, never swallowed
-            outcome["error"] = e
 
+def _console_wanted(args) -> bool:
+    """The console by default in a terminal; headless when asked, piped, or in CI."""
+    in_ci = os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
+    terminal = sys.stdin.isatty() and sys.stdout.isatty()
+    return not args.headless and terminal and not in_ci
+
+
+def _refuse_options_with_resume(args) -> None:
+    given = [
+        name
+        for name, value in (
+            ("--protocol", args.protocol),
+            ("--n", args.n),
+            ("--seed", args.seed),
+            ("--rig", args.rig),
+            ("--sim", args.sim),
+            ("--dry-run", args.dry_run),
+        )
+        if value not in (None, False)
+    ]
+    if given:
+        raise ConfigError(
+            f"--resume continues a session as session.json recorded it; drop {', '.join(given)}"
+        )
+
+
+def _run(prepared: "PreparedRun", console: Console, interactive: bool) -> int:
+    """Connect, run the trials under the console or the progress bar, close, report."""
+    rig, runner, session = prepared.rig, prepared.runner, prepared.session
+    total = len(prepared.schedule.trials)
     rig.connect()
-    previous = signal.signal(signal.SIGTERM, lambda *_: runner.request_stop("SIGTERM"))
+    restore = _stop_on_signals(runner)
     try:
-        with progress:
-            worker = threading.Thread(target=work, name="trial runner")
-            worker.start()
-            while worker.is_alive():
-                try:
-                    worker.join(0.2)
-                except KeyboardInterrupt:
-                    runner.request_stop("Ctrl-C")
+        if interactive:
+            error = _run_console(runner)
+        else:
+            error = _run_headless(runner, console, total, total - len(runner.trials))
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        restore()
         problems = rig.close()
     for p in problems:
         console.print(f"[yellow]warning:[/] {p}")
     if runner.results:
         console.print(summary_table(runner.results))
-    console.print(f"session: {session.path}")
-    error = outcome.get("error")
-    if isinstance(error, RunStopped):
-        console.print(
-            f"[yellow]stopped:[/] {error}; the arm is stopped and the outputs are safe. "
-            f"Trials recorded so far are in {session.path}."
-        )
-        return 130
+    resume = f"rig run --resume {session.path}"
+    if isinstance(error, RunStopped | RunFault):
+        console.print(f"session: {session.path}")
+        if isinstance(error, RunStopped):
+            console.print(
+                f"[yellow]stopped:[/] {error}; the arm is stopped and the outputs are safe. "
+                f"Trials recorded so far are in {session.path}.",
+                soft_wrap=True,
+            )
+        else:
+            bug = error.__cause__ is not None and not isinstance(error.__cause__, RigError)
+            console.print(
+                f"[bold red]fault:[/] {error}; the arm is stopped, the outputs are safe and "
+                "the journal records why"
+                + (" (with the traceback: this is a bug, please report it)" if bug else "")
+                + ".",
+                soft_wrap=True,
+            )
+        console.print(f"To go on: {resume}", soft_wrap=True)
+        return 130 if isinstance(error, RunStopped) else 1
     if error is not None:
         raise error
+    failed = _failed_qa(runner.results)
+    if failed:
+        console.print(
+            f"[yellow]QA:[/] trial {', '.join(map(str, failed))} failed the quality gate; "
+            f"`{resume}` runs {'it' if len(failed) == 1 else 'them'} again",
+            soft_wrap=True,
+        )
+    console.print(f"session: {session.path}")
     return 0
+
+
+def _failed_qa(results) -> list[int]:
+    latest = {r.index: r for r in results}  # a later attempt supersedes an earlier one
+    return sorted(i for i, r in latest.items() if r.qa == "fail")
+
+
+def _run_headless(runner: TrialRunner, console: Console, total: int, done: int):
+    progress = HeadlessProgress(console, total, done)
+    runner.observers.append(progress)
+    outcome: dict = {}
+
+    def work():
+        try:
+            runner.run()
+        except BaseException as e:  # handed to the main thread, never swallowed
+            outcome["error"] = e
+
+    with progress:
+        worker = threading.Thread(target=work, name="trial runner")
+        worker.start()
+        while worker.is_alive():
+            worker.join(0.2)
+    return outcome.get("error")
+
+
+def _run_console(runner: TrialRunner):
+    from protocols.console import OperatorConsole
+
+    app = OperatorConsole(runner)
+    try:
+        app.run()
+    finally:
+        app.stop_runner("the console closed")
+    return app.error
+
+
+def _stop_on_signals(runner: TrialRunner):
+    """SIGTERM and Ctrl-C stop the run safely; a second Ctrl-C forces the way out."""
+    interrupts = []
+
+    def on_signal(signum, _frame):
+        if signum == signal.SIGINT:
+            interrupts.append(signum)
+            if len(interrupts) > 1:
+                raise KeyboardInterrupt
+        runner.request_stop("SIGTERM" if signum == signal.SIGTERM else "Ctrl-C")
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    return lambda: [signal.signal(s, h) for s, h in previous.items()]
 
 
 @dataclass
@@ -130,8 +243,13 @@ def prepare_run(
     realtime: bool = False,
     schedule=None,
     specimens=None,
+    interactive: bool = False,
 ) -> PreparedRun:
-    """Draw the schedule, build the rig and open a new session: everything but running."""
+    """Draw the schedule, build the rig and open a new session: everything but running.
+
+    `interactive`: a person at the console fires the release (the simulated operator
+    only seats the tomatoes) and answers the runner's questions.
+    """
     protocol = get_protocol(protocol_name)
     if specimens is None:
         specimens = _draw_specimens(config, seed, n)
@@ -140,6 +258,7 @@ def prepare_run(
             config, protocol.name, n, seed, [s.as_dict() for s in specimens] if specimens else None
         )
     rig = build_rig(config, seed, specimens, realtime=realtime)
+    _refuse_headless_person(config, protocol, interactive)
     session = create_session(
         out,
         protocol.name,
@@ -157,8 +276,88 @@ def prepare_run(
             "hardware": "simulated rig (SimWorld)" if config.is_simulated else "lab rig",
         },
     )
-    runner = TrialRunner(rig, protocol, schedule, session)
+    runner = TrialRunner(
+        rig, protocol, schedule, session, interactive=interactive, auto_release=not interactive
+    )
     return PreparedRun(rig, runner, session, schedule)
+
+
+def prepare_resume(
+    session, console: Console, realtime: bool = False, interactive: bool = False
+) -> "PreparedRun | None":
+    """Rebuild a session's rig and schedule from session.json; None if nothing is left."""
+    record = session.record
+    try:
+        config = RigConfig.model_validate(record["rig"])
+        protocol, n, seed = get_protocol(record["protocol"]), int(record["n"]), record["seed"]
+    except (KeyError, TypeError, ValueError) as e:
+        raise ConfigError(
+            f"{session.path}/session.json lacks what a resume needs ({e}); it cannot be resumed"
+        ) from None
+    specimens = _draw_specimens(config, seed, n)
+    schedule = build_schedule(
+        config, protocol.name, n, seed, [s.as_dict() for s in specimens] if specimens else None
+    )
+    if _canonical(schedule.as_record()) != _canonical(record.get("schedule")):
+        raise ConfigError(
+            f"the schedule of {session.path} plans differently here than when it was "
+            "recorded (different planner or versions, see session.json); resume it with "
+            "the versions it was recorded with"
+        )
+    realtime = realtime or (interactive and config.is_simulated)
+    rig = build_rig(config, seed, specimens, realtime=realtime)
+    _refuse_headless_person(config, protocol, interactive)
+    plan = plan_resume(session, n)
+    for name in plan.recovered:
+        console.print(
+            f"{name}: crashed mid-trial; kept as it is, recovered beside it as "
+            f"{name.removesuffix('.mcap.partial')}.recovered.mcap (status crashed)"
+        )
+    for problem in plan.problems:
+        console.print(f"[yellow]warning:[/] {problem}")
+    if not plan.trials:
+        console.print(
+            f"nothing to resume: all {n} trials of {session.path} are recorded and passed QA"
+        )
+        return None
+    session.journal.append(
+        "session_resumed",
+        trials=plan.trials,
+        standing=plan.good,
+        recovered=plan.recovered,
+        pid=os.getpid(),
+        versions=_versions(),
+        git_commit=_git_commit(),
+    )
+    console.print(
+        f"resuming {session.path}: trial {', '.join(map(str, plan.trials))} of {n} still to "
+        f"run (seed {seed})"
+    )
+    runner = TrialRunner(
+        rig,
+        protocol,
+        schedule,
+        session,
+        trials=plan.trials,
+        interactive=interactive,
+        auto_release=not interactive,
+    )
+    return PreparedRun(rig, runner, session, schedule)
+
+
+def _refuse_headless_person(config, protocol, interactive: bool) -> None:
+    if config.is_simulated or interactive or not protocol.needs_person:
+        return
+    raise ConfigError(
+        f"the {protocol.name} protocol needs a person at the real rig "
+        f"({' and '.join(protocol.operator_steps)} each trial), so it does not run headless; "
+        "run `rig run` in a terminal, without --headless and outside CI, for the operator "
+        "console (or add --sim to run the simulated rig with this rig file's limits)"
+    )
+
+
+def _canonical(value) -> str:
+    return json.dumps(value, sort_keys=True)
 
 
 def _draw_specimens(config, seed: int, n: int):
