@@ -1,0 +1,412 @@
+"""The operator console: what the rig is doing, and the release button.
+
+A Textual app on the main thread. It starts the runner in a worker thread and talks to
+it only through the runner's thread-safe commands; the runner's observer updates land on
+a queue that a 20 Hz timer drains, in the same pass that redraws the live traces.
+"""
+
+import queue
+import shutil
+import threading
+import time
+from collections import Counter, deque
+
+from textual.app import App, ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.widgets import Button, Header, Input, Static
+
+from protocols.console import panels
+from protocols.console.live import TRACES, LiveTraces
+from protocols.console.plot import TracePlot
+
+REDRAW_HZ = 20
+PANEL_HZ = 4
+NOTES = {"1": "slip seen", "2": "tomato damaged"}  # quick notes: type the digit, Enter
+STOP_REASON = "operator pressed stop"
+COLOURS = {
+    "tension": "bold yellow",
+    "loadcell": "bold magenta",
+    "ir": "bold red",
+    "tactile": "bold green",
+    "imu": "bold cyan",
+}
+
+
+class _Button(Button, can_focus=False):
+    """A button that never takes focus: space and Enter stay the console's own keys."""
+
+
+class NoteBar(Horizontal):
+    """A one-line text entry under the buttons; Esc closes it."""
+
+    BINDINGS = [Binding("escape", "close", "cancel")]
+
+    def __init__(self, placeholder: str, id: str) -> None:
+        super().__init__(id=id, classes="notebar")
+        self._placeholder = placeholder
+
+    def compose(self) -> ComposeResult:
+        yield Input(placeholder=self._placeholder, id=f"{self.id}-input")
+
+    def open(self) -> None:
+        self.display = True
+        self.query_one(Input).focus()
+
+    def action_close(self) -> None:
+        self.query_one(Input).value = ""
+        self.display = False
+        self.app.set_focus(None)
+
+
+class OperatorConsole(App):
+    """Trial, phase, parameters, live traces, stream rates, outcomes, disk, keys."""
+
+    TITLE = "rig operator console"
+    AUTO_FOCUS = None  # a focused text entry would swallow space and the letter keys
+    CSS = """
+    #top { height: 9; }
+    .panel { width: 1fr; height: 100%; border: round $primary; padding: 0 1; }
+    .trace { height: 3; }
+    .trace-label { width: 22; }
+    #prompt { height: 4; border: round $secondary; padding: 0 1; }
+    #prompt.alert { border: heavy $error; }
+    #buttons { height: 3; }
+    #release { width: 2fr; }
+    #stop { width: 1fr; }
+    .notebar { height: 3; display: none; }
+    #keys { height: 2; color: $text-muted; }
+    """
+    BINDINGS = [
+        Binding("space", "release", "RELEASE"),
+        Binding("r", "release", "release", show=False),
+        Binding("s", "stop", "STOP"),
+        Binding("escape", "stop", "stop", show=False),
+        Binding("p", "pause", "pause/go on"),
+        Binding("m", "mark", "mark"),
+        Binding("t", "tomato", "new tomato"),
+        Binding("enter", "confirm", "seated"),
+        Binding("a", "answer('rerun')", "re-run"),
+        Binding("g", "answer('next')", "go on"),
+        Binding("e", "answer('end')", "end"),
+        Binding("ctrl+c", "interrupt", "stop & quit", priority=True),
+        Binding("ctrl+q", "quit_run", "quit", priority=True, show=False),
+    ]
+
+    def __init__(self, runner, traces: LiveTraces | None = None) -> None:
+        super().__init__()
+        self.runner = runner
+        self.rig = runner.rig
+        board_rate = getattr(self.rig.board, "rate_hz", 150.0)
+        self.traces = traces or LiveTraces(rate_hz=board_rate)
+        self.updates: queue.SimpleQueue = queue.SimpleQueue()
+        runner.observers.append(self.updates.put)
+        self.nominal = {s.topic: s.rate_hz for s in self.rig.streams if getattr(s, "rate_hz", None)}
+        self.results = None
+        self.error: BaseException | None = None
+        self.phase = "starting"
+        self.trial: dict | None = None
+        self.question: dict | None = None
+        self.prompt: dict | None = None
+        self.outcomes: Counter[str] = Counter()
+        self.qa_fail = 0
+        self.done = len(runner.schedule.trials) - len(runner.trials)
+        self.message = ""
+        self.redraws = 0
+        self.release_latencies_ms: list[float] = []  # request -> magnet command, runner side
+        self._redraw_times: deque[float] = deque(maxlen=4 * REDRAW_HZ)
+        self._free: int | None = None
+        self._free_at = 0.0
+        self._panels_at = 0.0
+        self._dropped: dict[str, int] = {}
+        self._pause_wanted = False
+        self._quitting = False
+        self._detach = None
+        self._prompt_text = None
+        self._leaving = False
+        self._worker = threading.Thread(target=self._work, name="trial runner", daemon=True)
+
+    # --- layout and lifecycle --------------------------------------------------------
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        with Horizontal(id="top"):
+            yield Static(id="trial", classes="panel")
+            yield Static(id="streams", classes="panel")
+            yield Static(id="session", classes="panel")
+        with Vertical(id="traces"):
+            for name in TRACES:
+                with Horizontal(classes="trace"):
+                    yield Static(id=f"label-{name}", classes="trace-label")
+                    yield TracePlot(COLOURS[name], id=f"plot-{name}")
+        yield Static(id="prompt")
+        with Horizontal(id="buttons"):
+            yield _Button("RELEASE  (space / r)", id="release", variant="error")
+            yield _Button("STOP  (s / Esc)", id="stop", variant="warning")
+            yield _Button("pause (p)", id="pause")
+            yield _Button("mark (m)", id="mark")
+            yield _Button("new tomato (t)", id="tomato")
+        yield NoteBar(
+            "note: 1 = slip seen, 2 = tomato damaged, or type it; Enter saves, Esc cancels",
+            id="markbar",
+        )
+        yield NoteBar(
+            "tomato id, e.g. T07; Enter declares it from the next trial on, Esc cancels",
+            id="tomatobar",
+        )
+        # the keys as one fixed line: Textual's Footer rebuilds itself on every focus change,
+        # a layout pass that could delay a release press by a tenth of a second
+        yield Static(panels.KEYS, id="keys")
+
+    def on_mount(self) -> None:
+        self.sub_title = f"{self.runner.spec.name}  {self.runner.session.path}"
+        self._plots = {n: self.query_one(f"#plot-{n}", TracePlot) for n in TRACES}
+        self._labels = {n: self.query_one(f"#label-{n}", Static) for n in TRACES}
+        self._panels = {n: self.query_one(f"#{n}", Static) for n in ("trial", "streams", "session")}
+        self._prompt_box = self.query_one("#prompt", Static)
+        self._detach = self.traces.attach(self.rig.streams)
+        self.set_interval(1 / REDRAW_HZ, self._redraw)
+        self._worker.start()
+        self._redraw()
+
+    def on_unmount(self) -> None:
+        self.stop_runner("the console closed")
+
+    def stop_runner(self, reason: str, timeout_s: float = 30.0) -> None:
+        """Make sure the runner has ended (stopping it safely if need be) and detach."""
+        if self._worker.is_alive():  # closed before the run ended: never leave it running
+            self.runner.request_stop(reason)
+            self._worker.join(timeout=timeout_s)
+        if self._detach is not None:
+            self._detach()
+            self._detach = None
+
+    def _work(self) -> None:
+        try:
+            self.results = self.runner.run()
+        except BaseException as e:  # handed to whoever started the console, never swallowed
+            self.error = e
+
+    @property
+    def redraw_hz(self) -> float:
+        t = self._redraw_times
+        return (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else 0.0
+
+    # --- the timer: updates from the runner, then the redraw -------------------------
+
+    def _redraw(self) -> None:
+        if self._leaving:  # the screen may already be torn down
+            return
+        changed = False
+        while True:
+            try:
+                update = self.updates.get_nowait()
+            except queue.Empty:
+                break
+            self._handle(update)
+            changed = True
+        now = time.monotonic()
+        self._redraw_times.append(now)
+        self.redraws += 1
+        snapshot = self.traces.snapshot()
+        for name in TRACES:
+            self._plots[name].show(snapshot[name])
+        # numbers and tables change slowly and cost more to draw than the traces: a few
+        # times a second, or at once when the runner said something
+        if changed or now - self._panels_at >= 1 / PANEL_HZ:
+            self._panels_at = now
+            for name, (label, unit) in TRACES.items():
+                # fixed-size widgets: skipping the layout pass keeps a redraw to a few ms
+                text = panels.trace_label(name, label, unit, snapshot[name])
+                self._labels[name].update(text, layout=False)
+            self._draw_panels(now)
+        if not self._worker.is_alive() and self.updates.empty():
+            self._leave()
+
+    def _draw_panels(self, now: float) -> None:
+        if now - self._free_at >= 1.0:
+            self._free_at = now
+            try:
+                self._free = shutil.disk_usage(self.runner.session.path).free
+            except OSError:
+                self._free = None
+        dropped = self.runner.live_dropped() or self._dropped
+        total = len(self.runner.schedule.trials)
+        self._panels["trial"].update(
+            panels.trial_panel(self.trial, self.phase, total, self.done), layout=False
+        )
+        rates = self.traces.rates(self.rig.clock.now_ns())
+        self._panels["streams"].update(
+            panels.streams_table(rates, self.nominal, dropped), layout=False
+        )
+        self._panels["session"].update(
+            panels.session_panel(
+                self.outcomes, self.qa_fail, self._free, self.redraw_hz, self.message
+            ),
+            layout=False,
+        )
+        self._show_prompt()
+
+    def _handle(self, u: dict) -> None:
+        kind = u["type"]
+        if kind == "phase":
+            if self.phase == "paused" and u["phase"] != "paused":
+                self._pause_wanted = False
+            self.phase = u["phase"]
+            if self.phase not in ("stopped", "qa_review"):
+                self.question = None
+            if self.phase != "seating":
+                self.prompt = None
+        elif kind == "trial_started":
+            self.trial, self.prompt = u, None
+        elif kind == "event":
+            self._on_event(u)
+        elif kind == "notice":
+            self._say(u["text"], u.get("level", "information"))
+        elif kind == "prompt":
+            self.prompt = u
+        elif kind == "question":
+            self.question = u
+        elif kind == "trial_finished":
+            r = u["result"]
+            self.outcomes[r.result] += 1
+            self.qa_fail += r.qa == "fail"
+            self.done += r.good
+            if r.stats is not None:
+                self._dropped = r.stats.dropped
+            qa = f", QA {r.qa}" + (f" ({r.qa_reason})" if r.qa_reason else "") if r.qa else ""
+            self._say(
+                f"trial {r.index}: {r.result}{qa}", "warning" if not r.good else "information"
+            )
+        elif kind == "session_stopped":
+            self._say(f"session stopped: {u['reason']}", "error")
+        elif kind == "session_finished":
+            self._say("session finished")
+
+    def _on_event(self, u: dict) -> None:
+        kind, detail = u["kind"], u["detail"]
+        if kind == "release_fired":
+            latency = u.get("latency_ms")
+            if latency is not None:
+                self.release_latencies_ms.append(latency)
+            self._say(f"RELEASE fired by {u['source']} ({latency:.1f} ms after the request)")
+        elif kind == "release_refused":
+            self._say(f"release refused: {detail['reason']}", "warning")
+        elif kind == "mark":
+            where = "on /events" if u["recorded"] else "in the journal (no trial recording)"
+            self._say(f"note {where}: {detail['note']}")
+        elif kind == "trial_aborted":
+            self._say(f"trial {u['trial']} aborted: {detail['reason']}", "error")
+
+    def _say(self, text: str, severity: str = "information") -> None:
+        self.message = text
+        if severity != "information":  # a toast costs a layout pass: only for what matters
+            self.notify(text, severity=severity, timeout=4)
+
+    def _show_prompt(self) -> None:
+        box = self._prompt_box
+        alert = True
+        if self.question is not None:
+            k = self.question["trial"]
+            text = (
+                f"[b]trial {k}: {self.question['reason']}[/]\n"
+                f"[b]a[/] re-run trial {k} (a new file)   [b]g[/] go on with the next trial   "
+                "[b]e[/] end the session (resume it later with rig run --resume)"
+            )
+        elif self.prompt is not None:
+            tomato = self.prompt.get("specimen_id") or "none declared (t)"
+            text = (
+                f"[b]Seat the tomato for trial {self.prompt['trial']}[/] between the open "
+                f"fingers, then press [b]Enter[/].   tomato: {tomato}"
+            )
+        elif self.phase == "paused":
+            text = "[b]paused[/] after the trial: [b]p[/] goes on, [b]t[/] declares a new tomato"
+        elif self._pause_wanted:
+            text = "pausing after this trial ([b]p[/] cancels)"
+        else:
+            alert = False
+            text = self.message
+        if box.has_class("alert") != alert:
+            box.set_class(alert, "alert")
+        if text != self._prompt_text:
+            self._prompt_text = text
+            box.update(text, layout=False)
+
+    # --- what the operator does ------------------------------------------------------
+
+    def check_action(self, action: str, parameters: tuple) -> bool | None:
+        if action == "answer":
+            return True if self.question is not None else None
+        if action == "confirm":
+            return True if self.prompt is not None else None
+        return True
+
+    def action_release(self) -> None:
+        self.runner.request_release("console")
+
+    def action_stop(self) -> None:
+        if self.question is not None:
+            self._say("already stopped: a re-runs, g goes on, e ends the session", "warning")
+            return
+        self.runner.request_stop(STOP_REASON, ask=True)
+        self._say("STOP: the arm stops, valve and magnet go to their safe states", "warning")
+
+    def action_pause(self) -> None:
+        self._pause_wanted = not self._pause_wanted
+        if self._pause_wanted:
+            self.runner.request_pause()
+        else:
+            self.runner.request_resume()
+
+    def action_mark(self) -> None:
+        self.query_one("#markbar", NoteBar).open()
+
+    def action_tomato(self) -> None:
+        self.query_one("#tomatobar", NoteBar).open()
+
+    def action_confirm(self) -> None:
+        if self.prompt is not None:
+            self.runner.confirm_seated()
+            self.prompt = None
+
+    def action_answer(self, choice: str) -> None:
+        if self.question is not None:
+            self.runner.answer(choice)
+            self.question = None
+
+    def action_interrupt(self) -> None:
+        self._stop_and_quit("Ctrl-C")
+
+    def action_quit_run(self) -> None:
+        self._stop_and_quit("the operator quit the console")
+
+    def _stop_and_quit(self, reason: str) -> None:
+        if self._quitting or not self._worker.is_alive():
+            self._leave()
+            return
+        self._quitting = True
+        self.runner.request_stop(reason)
+        self._say(f"{reason}: stopping safely, then quitting", "warning")
+
+    def _leave(self) -> None:
+        self._leaving = True
+        self.exit()
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        actions = {
+            "release": self.action_release,
+            "stop": self.action_stop,
+            "pause": self.action_pause,
+            "mark": self.action_mark,
+            "tomato": self.action_tomato,
+        }
+        actions[event.button.id]()
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        value = event.value.strip()
+        bar = event.input.parent
+        if bar.id == "markbar" and value:
+            self.runner.mark(NOTES.get(value, value))
+        elif bar.id == "tomatobar" and value:
+            self.runner.declare_specimen(value)
+        bar.action_close()
