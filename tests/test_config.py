@@ -45,7 +45,7 @@ def test_the_built_in_sim_rig_loads():
     assert config.outputs.valve.safe_state == "released"
     # sections it leaves out take their defaults
     assert config.pull.dx_mm == -180.0
-    assert config.recording.compression == "zstd"
+    assert config.recording.compression == "lz4"
 
 
 def test_the_lab_rig_loads():

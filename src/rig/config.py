@@ -10,7 +10,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from rig.errors import ConfigError
 from trajectories import Pose, PullRanges, Workspace
@@ -44,6 +52,8 @@ class XArmConfig(_Section):
     collision_sensitivity: int = Field(3, ge=0, le=5)
     tcp_load_kg: float = Field(0.35, ge=0)
     tcp_load_com_mm: tuple[float, float, float] = (0.0, 0.0, 40.0)
+    # 30003 gives /arm/state at 100 Hz, 30000 at 250 Hz with controller timestamps
+    report_port: Literal[30003, 30000] = 30003
 
 
 class SimBoardConfig(_Section):
@@ -76,6 +86,8 @@ class SerialLoadCellConfig(_Section):
     port: str
     baud: int = 115_200
     newtons_per_unit: float = 1.0
+    rate_hz: float = Field(100.0, gt=0, description="the amplifier's output rate")
+    stall_timeout_s: float = Field(0.5, gt=0)
 
 
 class SimCameraConfig(_Section):
@@ -92,6 +104,8 @@ class OpenCVCameraConfig(_Section):
     width: int = 1280
     height: int = 720
     fps: float = 30.0
+    stall_timeout_s: float = Field(1.0, gt=0)
+    loop: bool = Field(False, description="replay a video file from the start when it ends")
 
 
 class SimOutputConfig(_Section):
@@ -101,9 +115,15 @@ class SimOutputConfig(_Section):
 
 class XArmOutputConfig(_Section):
     kind: Literal["xarm_controller_gpio", "xarm_tool_gpio"]
-    pin: int = Field(ge=0, le=15)
+    pin: int = Field(ge=0, le=15, description="controller CO0-7 = 0-7, DO0-7 = 8-15; tool 0-4")
     active_high: bool = True
     safe_state: Literal["engaged", "released"] = "released"
+
+    @model_validator(mode="after")
+    def _tool_pins(self):
+        if self.kind == "xarm_tool_gpio" and self.pin > 4:
+            raise ValueError(f"the tool connector has outputs 0-4, not {self.pin}")
+        return self
 
 
 ArmConfig = Annotated[SimArmConfig | XArmConfig, Field(discriminator="kind")]
@@ -221,6 +241,21 @@ class QaConfig(_Section):
     )
 
 
+Triple = tuple[float, float, float]
+
+
+class ImuCalibrationConfig(_Section):
+    """Per-IMU biases in raw counts (left finger, right finger, body), from `rig calibrate imu`."""
+
+    accel_bias_counts: tuple[Triple, Triple, Triple] = ((0.0,) * 3,) * 3
+    gyro_bias_counts: tuple[Triple, Triple, Triple] = ((0.0,) * 3,) * 3
+    details: dict = {}
+
+
+class CalibrationConfig(_Section):
+    imu: ImuCalibrationConfig = ImuCalibrationConfig()
+
+
 class RigConfig(_Section):
     """A whole rig: its devices, motion limits and trial timing."""
 
@@ -236,6 +271,7 @@ class RigConfig(_Section):
     trial: TrialTimingConfig = TrialTimingConfig()
     recording: RecordingConfig = RecordingConfig()
     sim: SimWorldConfig = SimWorldConfig()
+    calibration: CalibrationConfig = CalibrationConfig()
     qa: QaConfig = QaConfig()
 
     @property

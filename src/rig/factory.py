@@ -27,10 +27,78 @@ def build_rig(config: RigConfig, seed: int, specimens=None, realtime: bool = Fal
             f"{', '.join(sim)} {'is' if len(sim) == 1 else 'are'} simulated but the rest of the "
             "rig is real; simulated devices share one world, so use them all or none"
         )
-    raise ConfigError(
-        "the real hardware backends (xarm, arduino, opencv, board_adc, serial_amplifier) are not "
-        "in this version yet; run the simulated rig (no --rig) until they land"
+    return _build_real(config)
+
+
+def _build_real(config: RigConfig) -> Rig:
+    from rig.board import ArduinoBoard
+    from rig.camera import OpenCVCamera
+    from rig.clock import MonotonicClock
+    from rig.xarm import XArm, XArmOutput
+
+    clock = MonotonicClock()
+    a = config.arm
+    arm = XArm(
+        a.ip,
+        motion_check(config.workspace.to_workspace()),
+        clock,
+        home=config.motion.home.to_pose(),
+        collision_sensitivity=a.collision_sensitivity,
+        tcp_load_kg=a.tcp_load_kg,
+        tcp_load_com_mm=a.tcp_load_com_mm,
+        report_port=a.report_port,
     )
+    o = config.outputs
+    valve = XArmOutput(arm, o.valve.kind, o.valve.pin, o.valve.active_high, name="gripper valve")
+    magnet = XArmOutput(
+        arm, o.magnet.kind, o.magnet.pin, o.magnet.active_high, name="release magnet"
+    )
+    b = config.board
+    board = ArduinoBoard(
+        b.port,
+        clock=clock,
+        baud=b.baud,
+        rate_hz=b.rate_hz,
+        calibration=config.calibration.imu.model_dump(),
+        has_loadcell=config.loadcell.kind == "board_adc",
+    )
+    loadcell = _build_loadcell(config, board, clock)
+    c = config.camera
+    camera = OpenCVCamera(
+        c.device, clock, c.width, c.height, c.fps, stall_timeout_s=c.stall_timeout_s, loop=c.loop
+    )
+    return Rig(
+        config=config,
+        arm=arm,
+        valve=valve,
+        magnet=magnet,
+        board=board,
+        loadcell=loadcell,
+        camera=camera,
+        clock=clock,
+        streams=[board, loadcell, camera, arm],
+    )
+
+
+def _build_loadcell(config: RigConfig, board, clock):
+    cfg = config.loadcell
+    match cfg.kind:
+        case "board_adc":
+            from rig.loadcell import BoardAdcLoadCell
+
+            return BoardAdcLoadCell(board, cfg.newtons_per_count, cfg.tare_counts)
+        case "serial_amplifier":
+            from rig.loadcell import SerialLoadCell
+
+            return SerialLoadCell(
+                cfg.port,
+                cfg.baud,
+                cfg.newtons_per_unit,
+                clock,
+                rate_hz=cfg.rate_hz,
+                stall_timeout_s=cfg.stall_timeout_s,
+            )
+    raise ConfigError(f"loadcell.kind {cfg.kind!r} has no real backend")
 
 
 def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool) -> Rig:
@@ -64,3 +132,14 @@ def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool) -> Rig:
         operator=SimOperator(world, specimens),
         world=world,
     )
+
+
+def wire_simulators(config: RigConfig, seed: int, specimens=None, host: str = "127.0.0.2"):
+    """Every simulator on its real transport (a context manager): see `rig.sim.wire_rig`.
+
+    Its `rig_config()` is the rig file for the real drivers; build it with `build_rig` and
+    set the rig's `operator` to its `operator`.
+    """
+    from rig.sim.wire_rig import WireSimRig
+
+    return WireSimRig(config, seed, specimens or [], host=host)

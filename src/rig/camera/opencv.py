@@ -58,6 +58,7 @@ class OpenCVCamera:
         width, height, fps: the mode to ask for; `connect()` fails if it is not achieved.
         paced: replay a file at its own frame rate on the wall clock (False: as fast as
             the reader can go). A camera is paced by itself.
+        loop: start a file again when it ends, with timestamps running on.
         monotonic_to_session: maps CLOCK_MONOTONIC nanoseconds (the kernel's frame
             timestamps) to the session clock; default `clock.to_session_ns`, or else the
             offset between `clock.now_ns()` and `time.monotonic_ns()` at connect.
@@ -77,6 +78,7 @@ class OpenCVCamera:
         fps: float = 30.0,
         *,
         paced: bool = True,
+        loop: bool = False,
         monotonic_to_session: Callable[[int], int] | None = None,
         stall_timeout_s: float = 1.0,
         jpeg_quality: int = 95,
@@ -86,6 +88,9 @@ class OpenCVCamera:
         self.clock = clock
         self.width, self.height, self.rate_hz = width, height, fps
         self.paced = paced
+        # a file replayed from the start when it ends, its timestamps running on: how the
+        # wire-level simulated rig gives a camera stream as long as a session
+        self.loop = loop
         self.stall_timeout_s = stall_timeout_s
         self.jpeg_quality = jpeg_quality
         self.features = (
@@ -238,6 +243,7 @@ class OpenCVCamera:
         if mode is None or capture_clock is None:
             raise CameraError(self.name, STOPPED_DELIVERING, "reader started before connect()")
         wall_origin_ns = None
+        loop_offset_ms = last_pos_ms = 0.0
         if mode.is_file:
             # a recording loses nothing by waiting: replay starts with the first subscriber
             while not self._subscribed.wait(0.05):
@@ -249,8 +255,13 @@ class OpenCVCamera:
             if stop.is_set():  # closed while read() blocked
                 return
             if not ok or frame is None:
+                if mode.is_file and self.loop and self._timeline.frames:
+                    cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
+                    loop_offset_ms += last_pos_ms + 1000.0 / self.fps
+                    continue
                 raise self._no_frame(mode)
-            pos_msec = cap.get(cv2.CAP_PROP_POS_MSEC)
+            last_pos_ms = cap.get(cv2.CAP_PROP_POS_MSEC)
+            pos_msec = last_pos_ms + loop_offset_ms
             if mode.is_file and self.paced:
                 # the file's own spacing on the wall clock, interruptible by close()
                 due_ns = round(pos_msec * 1e6)

@@ -7,7 +7,7 @@ from rich.table import Table
 
 from rig.config import load_rig
 from rig.errors import RigError
-from rig.factory import build_rig
+from rig.factory import build_rig, wire_simulators
 
 HINTS = {
     "arm": "is the controller on and reachable (ping its IP), is the E-stop released?",
@@ -22,8 +22,16 @@ LISTEN_S = 1.0
 
 def check_command(args, console: Console) -> int:
     config, source = load_rig(args.rig)
-    console.print(f"rig: {source}")
-    rig = build_rig(config, seed=0)
+    if not args.wire_sim:
+        console.print(f"rig: {source}")
+        return _check(build_rig(config, seed=0), config, console)
+    console.print(f"rig: {source}, every real driver against its simulator (--wire-sim)")
+    with wire_simulators(config, seed=0) as sims:
+        wired = sims.rig_config()
+        return _check(build_rig(wired, seed=0), wired, console)
+
+
+def _check(rig, config, console: Console) -> int:
     table = Table(title=f"rig check: {config.name}")
     for col in ("device", "kind", "status", "found / what to do"):
         table.add_column(col, overflow="fold")
@@ -58,6 +66,8 @@ def check_command(args, console: Console) -> int:
 def _describe(rig, name: str, device) -> str:
     describe = getattr(device, "describe", None)
     found = describe() if describe is not None else type(device).__name__
+    if isinstance(found, dict):
+        found = ", ".join(f"{k} {v}" for k, v in found.items())
     if hasattr(device, "subscribe") and hasattr(device, "rate_hz"):
         found += f"; {_measure_rate(rig, device)}"
     return found

@@ -54,6 +54,7 @@ class SimWorld:
         self.noise = np.random.default_rng([seed, 0])
         self._emitters: list[_Emitter] = []
         self._next_emit_ns = None
+        self._external: tuple | None = None  # (start xyz, end xyz, t0, span) of a driven move
 
     # --- devices register here -------------------------------------------------------
 
@@ -101,10 +102,32 @@ class SimWorld:
         while self.t_ns + STEP_NS <= t_ns:
             self._step()
 
+    def advance_following(self, t_ns: int, gripper_mm) -> None:
+        """Integrate to `t_ns` while something outside (a fake controller) moves the gripper.
+
+        The gripper goes in a straight line from where it is to `gripper_mm`, so the
+        IMUs see the arm's real velocity rather than a jump every sample.
+        """
+        if t_ns <= self.t_ns:
+            return
+        self._external = (
+            self.gripper.copy(),
+            np.asarray(gripper_mm, float),
+            self.t_ns,
+            t_ns - self.t_ns,
+        )
+        try:
+            self.advance_to(t_ns)
+        finally:
+            self._external = None
+
     def _step(self) -> None:
         t = self.t_ns + STEP_NS
         previous = self.gripper
-        if self.trajectory is not None:
+        if self._external is not None:
+            start, end, t0, span = self._external
+            self.gripper = start + (end - start) * min(1.0, (t - t0) / span)
+        elif self.trajectory is not None:
             elapsed = (t - self.trajectory_start_ns) / 1e9
             pose = self.trajectory.pose_at(elapsed)
             self.gripper = pose.position
