@@ -116,9 +116,8 @@ class ArduinoBoard:
 
     def reconnect(self) -> None:
         """Reopen the port (by path, else by USB id) with back-off and clear the fault."""
+        self._connected = False
         self._stop_reader()
-        with self._lock:
-            self.fault = self.fault_monotonic_ns = None
         self.stats.reconnects += 1
         deadline = time.monotonic() + self.reconnect_timeout_s
         while True:
@@ -127,7 +126,7 @@ class ArduinoBoard:
             try:
                 self._start(port)
                 break
-            except BoardNoHello:
+            except (BoardNoHello, BoardUnplugged):
                 if time.monotonic() >= deadline:
                     raise
         self._connected = True
@@ -191,13 +190,16 @@ class ArduinoBoard:
 
     def _send(self, kind: int, arg: int = 0) -> None:
         port = self._serial
-        if port is not None:
-            with self._write_lock:
-                port.write(wire.encode(wire.pack_command(kind, arg)))
+        if port is None:
+            raise serial.SerialException("the port is closed (reconnecting?)")
+        with self._write_lock:
+            port.write(wire.encode(wire.pack_command(kind, arg)))
 
     # --- the reader --------------------------------------------------------------------
 
     def _start(self, port: serial.Serial) -> None:
+        with self._lock:
+            self.fault = self.fault_monotonic_ns = None
         port.reset_input_buffer()  # bytes from before the reset are not this session's
         self._serial = port
         self._deframer.clear()
