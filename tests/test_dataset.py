@@ -11,6 +11,7 @@ from mcap.writer import Writer
 import datasets
 from datasets.build import BuildConfig, build_dataset
 from datasets.errors import BadInputError
+from datasets.extract import board_columns
 from datasets.labels import label_path, read_labels
 from rig.cli import main
 from tests.datasets_sessions import copy_session, session
@@ -107,6 +108,18 @@ def test_the_load_cell_is_kept_for_labels_but_is_never_a_feature(built):
     arrays = built.arrays("train")
     assert arrays.X.shape == (len(built["train"]), len(names))
     assert "loadcell_force_n" not in arrays.feature_names
+
+
+def test_a_load_cell_digitised_by_the_board_is_not_a_feature_either():
+    declared = [
+        {"name": "ir", "dtype": "uint16", "shape": [], "unit": "counts"},
+        {"name": "loadcell_counts", "dtype": "int32", "shape": [], "unit": "counts"},
+        {"name": "accel", "dtype": "float32", "shape": [3, 3], "unit": "m/s^2"},
+    ]
+    columns = board_columns(declared, BuildConfig().not_features)
+    assert [(c.name, c.feature) for c in columns[:2]] == [("ir", True), ("loadcell_counts", False)]
+    assert columns[2].name == "accel_0_0" and columns[-1].name == "accel_2_2"
+    assert columns[-1].index == (2, 2) and columns[-1].unit == "m/s^2"
 
 
 def test_camera_features_follow_the_fruit_and_the_pixel_count_falls_to_zero(built):

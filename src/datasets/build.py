@@ -270,7 +270,8 @@ def _split_table(split, members, tables, columns, camera, pca) -> pa.Table:
     }
     board = cat(lambda p: p.board, np.float32, len(board_cols))
     for j, col in enumerate(board_cols):
-        data[col.name] = pa.array(board[:, j])
+        if col.feature:
+            data[col.name] = pa.array(board[:, j])
     cam = cat(lambda p: p.camera, np.float32, camera.segment_width)
     pcs = cat(lambda p: apply_pca(p.thumbs, pca)[p.thumb_row], np.float32, camera.pca_components)
     names = [name for name, _, _ in camera.columns()]
@@ -278,6 +279,9 @@ def _split_table(split, members, tables, columns, camera, pca) -> pa.Table:
         data[name] = pa.array(cam[:, j])
     for j, name in enumerate(names[camera.segment_width :]):
         data[name] = pa.array(pcs[:, j])
+    for j, col in enumerate(board_cols):  # not features: after them, as in the manifest
+        if not col.feature:
+            data[col.name] = pa.array(board[:, j])
     data["loadcell_force_n"] = pa.array(cat(lambda p: p.loadcell, np.float32))
     codes = cat(lambda p: p.labels, np.int8)
     data["label"] = pa.array(np.array(GRASP_STATES, dtype=object)[codes], pa.string())

@@ -136,7 +136,8 @@ def extract(
 
 def _table(source, trial: TrialData, sha, camera, not_features) -> TrialTable:
     t = trial.board_t
-    columns = board_columns(trial.board_features, not_features)
+    sent = [f for f in trial.board_features if f["name"] in trial.board]
+    columns = board_columns(sent, not_features)
     board = np.empty((len(t), len(columns)), dtype=np.float32)
     for j, col in enumerate(columns):
         values = trial.board[col.field]

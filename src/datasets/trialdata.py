@@ -100,11 +100,16 @@ def read_trial(path: Path, topics=DEFAULT_TOPICS, truth: bool = False) -> TrialD
     board = {}
     for f in features:
         name = f["name"]
+        values = [d.get(name) for _, d in board_msgs]
+        if board_msgs and all(v is None for v in values):
+            continue  # declared but not sent (an optional field such as the bridge ADC's)
+        shape = tuple(f.get("shape", ()))
         try:
-            board[name] = np.array([d[name] for _, d in board_msgs], dtype=np.float64).reshape(
-                (len(board_msgs), *f.get("shape", ()))
-            )
-        except (KeyError, ValueError) as e:
+            nan = np.full(shape, np.nan).tolist() if shape else np.nan
+            board[name] = np.array(
+                [nan if v is None else v for v in values], dtype=np.float64
+            ).reshape((len(board_msgs), *shape))
+        except ValueError as e:
             raise DatasetError(
                 f"{path}: /board field {name!r} does not match its declaration"
             ) from e

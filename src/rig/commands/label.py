@@ -65,8 +65,11 @@ def _auto(session: Path, args, console: Console) -> int:
     if args.score:
         scores = [r.score for r in results if r.score is not None]
         console.print(_score_table(scores))
-        console.print(_score_summary(SessionScore(scores)))
+        console.print(_score_summary(SessionScore(scores)), soft_wrap=True)
     return 0
+
+
+_SHORT = {"no_slip": "held", "failed_grasp": "failed", "successful_pick": "picked"}
 
 
 def _ms(seconds: float | None) -> str:
@@ -81,8 +84,8 @@ def _score_table(scores) -> Table:
         table.add_row(
             f"{s.trial:04d}",
             f"{100 * s.agreement:.2f}",
-            s.true_outcome,
-            s.outcome,
+            _SHORT[s.true_outcome],
+            _SHORT[s.outcome],
             _ms(s.separation_error_s),
             _ms(s.failure_error_s),
             f"{s.slips_found}/{s.slips_required}",
@@ -101,7 +104,7 @@ def _score_summary(total) -> str:
             )
     parts.append(f"slips > 100 ms found {total.slips_found}/{total.slips_required}")
     parts.append(f"outcomes wrong {total.outcome_mismatches}")
-    return "; ".join(parts)
+    return "\n".join(parts)
 
 
 def _plot(session: Path, args, console: Console) -> int:
