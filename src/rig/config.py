@@ -67,6 +67,8 @@ class ArduinoBoardConfig(_Section):
     port: str = Field(description="/dev/serial/by-id/... is stable across replugs")
     baud: int = 500_000
     rate_hz: float = Field(150.0, gt=0)
+    # no valid frame for this long is a stall: the trial is aborted and the arm stopped
+    stall_timeout_s: float = Field(0.1, gt=0)
 
 
 class SimLoadCellConfig(_Section):

@@ -61,6 +61,7 @@ def _build_real(config: RigConfig) -> Rig:
         rate_hz=b.rate_hz,
         calibration=config.calibration.imu.model_dump(),
         has_loadcell=config.loadcell.kind == "board_adc",
+        stall_timeout_s=b.stall_timeout_s,
     )
     loadcell = _build_loadcell(config, board, clock)
     c = config.camera

@@ -257,7 +257,7 @@ class OpenCVCamera:
             if not ok or frame is None:
                 if mode.is_file and self.loop and self._timeline.frames:
                     cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
-                    loop_offset_ms += last_pos_ms + 1000.0 / self.fps
+                    loop_offset_ms += last_pos_ms + 1000.0 / self.rate_hz
                     continue
                 raise self._no_frame(mode)
             last_pos_ms = cap.get(cv2.CAP_PROP_POS_MSEC)

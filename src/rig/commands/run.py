@@ -25,7 +25,7 @@ from protocols.progress import HeadlessProgress, summary_table
 from protocols.resume import plan_resume
 from rig.config import BUILTIN_SIM_RIG, RigConfig, load_rig
 from rig.errors import ConfigError, RigError
-from rig.factory import build_rig
+from rig.factory import build_rig, wire_simulators
 
 PACKAGES = (
     "mcap",
@@ -45,12 +45,16 @@ def run_command(args, console: Console) -> int:
         _refuse_options_with_resume(args)
         session = open_session(args.resume)
         with session.locked():
-            prepared = prepare_resume(
-                session, console, realtime=args.realtime, interactive=interactive
-            )
-            if prepared is None:
-                return 0
-            return _run(prepared, console, interactive)
+            if not args.wire_sim:
+                prepared = prepare_resume(
+                    session, console, realtime=args.realtime, interactive=interactive
+                )
+                return 0 if prepared is None else _run(prepared, console, interactive)
+            config, _, n, seed = resume_record(session)
+            specimens = _draw_specimens(config.simulated(), seed, n)
+            with wire_simulators(config, seed, specimens) as sims:
+                prepared = prepare_resume(session, console, interactive=interactive, wire=sims)
+                return 0 if prepared is None else _run(prepared, console, interactive)
     if args.protocol is None or args.n is None:
         raise ConfigError(
             "--protocol and --n are needed to start a session (or --resume SESSION to continue one)"
@@ -76,6 +80,19 @@ def run_command(args, console: Console) -> int:
         console.print("dry run: every trial is inside the workspace and speed caps; nothing moved")
         return 0
 
+    if args.wire_sim:
+        return _run_wire_sim(
+            args,
+            console,
+            config,
+            source,
+            rig_text,
+            protocol,
+            seed,
+            specimens or _draw_specimens(config.simulated(), seed, args.n),
+            schedule,
+            interactive,
+        )
     prepared = prepare_run(
         config,
         source,
@@ -93,6 +110,34 @@ def run_command(args, console: Console) -> int:
     console.print(f"session: {prepared.session.path}  seed {seed}")
     with prepared.session.locked():
         return _run(prepared, console, interactive)
+
+
+def _run_wire_sim(
+    args, console, config, source, rig_text, protocol, seed, specimens, schedule, interactive
+) -> int:
+    """Run with every real driver against its simulator, coupled by one simulated world."""
+    console.print(
+        "wire-level simulators: fake xArm controller on 127.0.0.2, sensor board on a "
+        "pty, camera from a video file"
+    )
+    with wire_simulators(config, seed, specimens) as sims:
+        prepared = prepare_run(
+            sims.rig_config(),
+            source,
+            rig_text,
+            protocol.name,
+            args.n,
+            seed,
+            args.out,
+            schedule=schedule,
+            specimens=specimens,
+            interactive=interactive,
+            operator=sims.operator,
+            hardware="wire-level simulators (fake xArm, pty board)",
+        )
+        console.print(f"session: {prepared.session.path}  seed {seed}")
+        with prepared.session.locked():
+            return _run(prepared, console, interactive)
 
 
 def _console_wanted(args) -> bool:
@@ -244,6 +289,8 @@ def prepare_run(
     schedule=None,
     specimens=None,
     interactive: bool = False,
+    operator=None,
+    hardware: str | None = None,
 ) -> PreparedRun:
     """Draw the schedule, build the rig and open a new session: everything but running.
 
@@ -258,7 +305,11 @@ def prepare_run(
             config, protocol.name, n, seed, [s.as_dict() for s in specimens] if specimens else None
         )
     rig = build_rig(config, seed, specimens, realtime=realtime)
-    _refuse_headless_person(config, protocol, interactive)
+    if operator is not None:  # the simulated operator of the wire-level simulators
+        rig.operator = operator
+    _refuse_headless_person(config, protocol, interactive or rig.operator is not None)
+    if hardware is None:
+        hardware = "simulated rig (SimWorld)" if config.is_simulated else "lab rig"
     session = create_session(
         out,
         protocol.name,
@@ -273,7 +324,7 @@ def prepare_run(
             "schedule": schedule.as_record(),
             "versions": _versions(),
             "git_commit": _git_commit(),
-            "hardware": "simulated rig (SimWorld)" if config.is_simulated else "lab rig",
+            "hardware": hardware,
         },
     )
     runner = TrialRunner(
@@ -282,10 +333,8 @@ def prepare_run(
     return PreparedRun(rig, runner, session, schedule)
 
 
-def prepare_resume(
-    session, console: Console, realtime: bool = False, interactive: bool = False
-) -> "PreparedRun | None":
-    """Rebuild a session's rig and schedule from session.json; None if nothing is left."""
+def resume_record(session) -> tuple:
+    """The rig file, protocol, trial count and seed a session was recorded with."""
     record = session.record
     try:
         config = RigConfig.model_validate(record["rig"])
@@ -294,11 +343,27 @@ def prepare_resume(
         raise ConfigError(
             f"{session.path}/session.json lacks what a resume needs ({e}); it cannot be resumed"
         ) from None
-    specimens = _draw_specimens(config, seed, n)
+    return config, protocol, n, seed
+
+
+def prepare_resume(
+    session, console: Console, realtime: bool = False, interactive: bool = False, wire=None
+) -> "PreparedRun | None":
+    """Rebuild a session's rig and schedule from session.json; None if nothing is left.
+
+    `wire`: running wire-level simulators (`rig.factory.wire_simulators`) to resume a
+    session recorded against them; their addresses replace the recorded ones.
+    """
+    config, protocol, n, seed = resume_record(session)
+    if wire is not None:
+        config = wire.rig_config()
+        specimens = wire.specimens
+    else:
+        specimens = _draw_specimens(config, seed, n)
     schedule = build_schedule(
         config, protocol.name, n, seed, [s.as_dict() for s in specimens] if specimens else None
     )
-    if _canonical(schedule.as_record()) != _canonical(record.get("schedule")):
+    if _canonical(schedule.as_record()) != _canonical(session.record.get("schedule")):
         raise ConfigError(
             f"the schedule of {session.path} plans differently here than when it was "
             "recorded (different planner or versions, see session.json); resume it with "
@@ -306,7 +371,9 @@ def prepare_resume(
         )
     realtime = realtime or (interactive and config.is_simulated)
     rig = build_rig(config, seed, specimens, realtime=realtime)
-    _refuse_headless_person(config, protocol, interactive)
+    if wire is not None:
+        rig.operator = wire.operator
+    _refuse_headless_person(config, protocol, interactive or rig.operator is not None)
     plan = plan_resume(session, n)
     for name in plan.recovered:
         console.print(

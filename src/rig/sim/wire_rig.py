@@ -36,6 +36,7 @@ from rig.sim.world import SimWorld
 
 VALVE_PIN, MAGNET_PIN = 0, 1
 CAMERA_SECONDS = 10
+WIRE_SIM_STALL_TIMEOUT_S = 0.3
 
 
 class _DrivenSource:
