@@ -6,6 +6,7 @@ these test machines give; elsewhere the module is skipped with the reason.
 
 import os
 import time
+from pathlib import Path
 
 import pytest
 from rich.console import Console
@@ -134,3 +135,46 @@ def test_a_fault_mid_pull_stops_the_arm_aborts_the_trial_and_the_session_resumes
             resumed.rig.close()
     finished = [e for e in prepared.session.journal.entries() if e["kind"] == "trial_finished"]
     assert [e["trial"] for e in finished] == [1]
+
+
+def test_calibrate_imu_writes_the_rig_files_calibration_and_keeps_the_old_file(tmp_path, capsys):
+    rig_file = tmp_path / "rig.toml"
+    original = (Path(__file__).parents[1] / "src/rig/rigs/sim.toml").read_text()
+    rig_file.write_text(original)
+    assert (
+        main(
+            [
+                "calibrate",
+                "imu",
+                "--rig",
+                str(rig_file),
+                "--wire-sim",
+                "--seconds",
+                "0.5",
+                "--write",
+            ]
+        )
+        == 0
+    )
+    config, _ = load_rig(rig_file)
+    gyro = config.calibration.imu.gyro_bias_counts
+    assert any(abs(v) > 1 for row in gyro for v in row)  # the simulated biases were found
+    backups = list(tmp_path.glob("rig.toml.*.bak"))
+    assert len(backups) == 1 and backups[0].read_text() == original
+    assert (
+        main(
+            [
+                "calibrate",
+                "imu",
+                "--rig",
+                str(rig_file),
+                "--wire-sim",
+                "--seconds",
+                "0.5",
+                "--write",
+            ]
+        )
+        == 0
+    )  # a second calibration replaces the section
+    assert rig_file.read_text().count("[calibration.imu]") == 1
+    assert len(list(tmp_path.glob("rig.toml.*.bak"))) == 2  # and keeps both earlier files

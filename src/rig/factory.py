@@ -144,3 +144,15 @@ def wire_simulators(config: RigConfig, seed: int, specimens=None, host: str = "1
     from rig.sim.wire_rig import WireSimRig
 
     return WireSimRig(config, seed, specimens or [], host=host)
+
+
+def simulator_main(name: str):
+    """The command-line entry of one wire-level simulator: `board` or `xarm`."""
+    match name:
+        case "board":
+            from rig.sim.pty_board import main
+        case "xarm":
+            from rig.sim.fake_xarm.__main__ import main
+        case _:
+            raise ConfigError(f"no simulator called {name!r}; there are: board, xarm")
+    return main
