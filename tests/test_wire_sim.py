@@ -8,6 +8,7 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from rich.console import Console
 
@@ -178,3 +179,39 @@ def test_calibrate_imu_writes_the_rig_files_calibration_and_keeps_the_old_file(t
     )  # a second calibration replaces the section
     assert rig_file.read_text().count("[calibration.imu]") == 1
     assert len(list(tmp_path.glob("rig.toml.*.bak"))) == 2  # and keeps both earlier files
+
+
+def test_a_noisy_link_never_yields_a_corrupted_sample_and_the_outcome_counts_it(tmp_path):
+    config, specimens = _specimens(9, 1)
+    with wire_simulators(config, 9, specimens, host=HOST, corrupt=0.02, drop=0.01) as sims:
+        prepared = prepare_run(
+            sims.rig_config(),
+            "wire",
+            "",
+            "slip",
+            1,
+            9,
+            tmp_path,
+            specimens=specimens,
+            operator=sims.operator,
+        )
+        prepared.rig.connect()
+        try:
+            prepared.runner.run()
+        finally:
+            prepared.rig.close()
+        sent = {}
+        for f in sims.board.log:  # the latest frame the simulator sent with each seq
+            sent[f.frame.seq] = f
+    trial = open_trial(prepared.session.path / "trial-0001.mcap")
+    outcome = trial.metadata["outcome"]
+    samples = [m.data for m in trial.messages("/board")]
+    for s in samples:
+        frame = sent[s["seq"]]
+        assert not frame.dropped
+        assert (s["ir"], s["tension"], s["tactile"]) == tuple(frame.frame.adc)
+        accel = [[c / 8192 * 9.80665 for c in row[:3]] for row in frame.frame.imu]
+        assert np.allclose(s["accel"], accel, atol=1e-4)
+    damaged = int(outcome["device.board.crc_errors"]) + int(outcome["device.board.cobs_errors"])
+    assert damaged > 0 and int(outcome["device.board.frames_lost"]) > 0
+    assert int(outcome["device.board.frames_ok"]) == len(samples)

@@ -135,7 +135,9 @@ def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool) -> Rig:
     )
 
 
-def wire_simulators(config: RigConfig, seed: int, specimens=None, host: str = "127.0.0.2"):
+def wire_simulators(
+    config: RigConfig, seed: int, specimens=None, host: str = "127.0.0.2", **faults
+):
     """Every simulator on its real transport (a context manager): see `rig.sim.wire_rig`.
 
     Its `rig_config()` is the rig file for the real drivers; build it with `build_rig` and
@@ -143,7 +145,7 @@ def wire_simulators(config: RigConfig, seed: int, specimens=None, host: str = "1
     """
     from rig.sim.wire_rig import WireSimRig
 
-    return WireSimRig(config, seed, specimens or [], host=host)
+    return WireSimRig(config, seed, specimens or [], host=host, **faults)
 
 
 def simulator_main(name: str):

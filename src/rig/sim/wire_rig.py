@@ -105,12 +105,15 @@ class WireSimRig:
         host: str = "127.0.0.2",
         workdir: Path | None = None,
         drift_ppm: float = 2000.0,
+        corrupt: float = 0.0,
+        drop: float = 0.0,
     ) -> None:
         self.config = config
         self.seed = seed
         self.specimens = specimens
         self.host = host
         self.drift_ppm = drift_ppm
+        self.corrupt, self.drop = corrupt, drop  # fault injection on the board's link
         self._tmp = None if workdir else tempfile.TemporaryDirectory(prefix="rig-wire-sim-")
         self.workdir = Path(workdir or self._tmp.name)
         self.lock = threading.RLock()
@@ -132,6 +135,9 @@ class WireSimRig:
             seed=self.seed,
             link=str(self.workdir / "board"),
             loadcell=True,
+            corrupt=self.corrupt,
+            drop=self.drop,
+            keep_log=bool(self.corrupt or self.drop),  # what was sent, to check what arrived
         ).start()
         return self
 
@@ -154,6 +160,9 @@ class WireSimRig:
                     kind="arduino",
                     port=str(self.workdir / "board"),
                     rate_hz=self.config.board.rate_hz,
+                    # the simulated board shares this process (and its GIL) with the drivers,
+                    # the recorder and the runner: a busy machine can hold it up for 100 ms
+                    stall_timeout_s=WIRE_SIM_STALL_TIMEOUT_S,
                 ),
                 "loadcell": BoardAdcLoadCellConfig(
                     kind="board_adc", newtons_per_count=NEWTONS_PER_COUNT
