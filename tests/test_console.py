@@ -275,17 +275,12 @@ def test_the_console_opens_only_in_a_terminal_outside_ci(monkeypatch, headless, 
     assert run_module._console_wanted(args) is console
 
 
-def test_headless_runs_that_need_a_person_are_refused_on_the_real_rig(tmp_path, monkeypatch):
+def test_headless_runs_that_need_a_person_are_refused_on_the_real_rig(tmp_path):
     from pathlib import Path
 
     from rig.config import load_rig
-    from rig.factory import build_rig
 
-    lab, _ = load_rig(Path(__file__).parents[1] / "rigs" / "lab.toml")
-    # the real backends are not in this version: build the simulated rig in their place
-    monkeypatch.setattr(
-        run_module, "build_rig", lambda config, *a, **k: build_rig(config.simulated(), *a, **k)
-    )
+    lab, _ = load_rig(Path(__file__).parents[1] / "rigs" / "lab.toml")  # built, never connected
     for protocol in ("pick", "slip"):
         with pytest.raises(ConfigError, match="needs a person at the real rig") as caught:
             run_module.prepare_run(lab, "lab", "", protocol, 1, 1, tmp_path / "out")

@@ -307,7 +307,7 @@ def prepare_run(
     rig = build_rig(config, seed, specimens, realtime=realtime)
     if operator is not None:  # the simulated operator of the wire-level simulators
         rig.operator = operator
-    _refuse_headless_person(config, protocol, interactive or rig.operator is not None)
+    _refuse_headless_person(config, protocol, interactive or operator is not None)
     if hardware is None:
         hardware = "simulated rig (SimWorld)" if config.is_simulated else "lab rig"
     session = create_session(
