@@ -303,5 +303,26 @@ def test_the_newest_attempt_at_a_trial_is_used_and_must_be_labelled(tmp_path, sl
     assert main(["label", str(s), "--trial", "3"]) == 0
     assert read_labels(s, 3).file == "trial-0003.r2.mcap"
     manifest = build_dataset(tmp_path / "b", [s], config=BuildConfig(workers=1))
-    files = {src["trial"]: Path(src["file"]).name for src in manifest["sources"]}
-    assert files[3] == "trial-0003.r2.mcap"
+    [src] = [src for src in manifest["sources"] if src["trial"] == 3]
+    assert Path(src["file"]).name == "trial-0003.r2.mcap"
+    assert src["superseded"] == ["trial-0003.mcap"]
+
+
+def test_camera_features_are_configurable_from_a_file(tmp_path, slip):
+    config = tmp_path / "build.toml"
+    config.write_text(
+        "[camera]\nreduce = 4\nregions = 5\npca_components = 3\nmin_saturation = 90\n"
+        "[split]\nseed = 2\n"
+    )
+    out = tmp_path / "cam"
+    args = ["dataset", "build", str(slip), "--out", str(out), "--config", str(config)]
+    assert main([*args, "--workers", "1"]) == 0
+    ds = datasets.load(out)
+    camera = [n for n in ds.feature_names if n.startswith("camera_")]
+    assert camera == ["camera_com_x", "camera_com_y", "camera_pixels"] + [
+        f"camera_region_{i}" for i in range(5)
+    ] + [f"camera_pca_{i}" for i in range(3)]
+    assert ds.manifest["config"]["camera"]["reduce"] == 4
+    assert ds.manifest["config"]["split"]["seed"] == 2
+    config.write_text("[camera]\nno_such_setting = 1\n")
+    assert main([*args, "--overwrite"]) == 2

@@ -357,6 +357,7 @@ def _source_entry(s: TrialSource, split: str, table: TrialTable) -> dict:
             "labeller": lab.labeller,
             "method": lab.method.get("name", ""),
         },
+        "superseded": s.superseded,
         "camera_samples_before_first_frame": table.camera_held_early,
     }
 

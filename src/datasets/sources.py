@@ -55,7 +55,7 @@ class TrialSource:
     labels_path: Path | None = None
     journal_sha256: str | None = None
     problem: str | None = None
-    notes: list[str] = field(default_factory=list)
+    superseded: list[str] = field(default_factory=list)  # older finished attempts
 
     @property
     def trial_id(self) -> str:
@@ -109,6 +109,7 @@ def discover(session_dir: Path) -> list[TrialSource]:
         found = files.get(n, {})
         final = found.get("final", [])
         src = TrialSource(session.path, session.path.name, uid, n, final[-1] if final else None)
+        src.superseded = [p.name for p in final[:-1]]
         out.append(src)
         if src.path is None:
             if found.get("recovered"):
