@@ -123,6 +123,7 @@ LABEL_THRESHOLDS = (
 def _label_parser(sub) -> None:
     label = sub.add_parser(
         "label",
+        usage="rig label [plot | review] SESSION [options]",
         help="label trials: propose, score against truth, plot, review",
         description="`rig label SESSION` proposes labels (slip intervals, separation, "
         "failure) for every finished trial from the load cell, /events, IR and tactile, "
@@ -131,17 +132,26 @@ def _label_parser(sub) -> None:
         "`rig label review SESSION --trial N --reviewer NAME` records a person's labels "
         "(times in seconds since the trial's start, as on the plots).",
     )
-    label.add_argument("target", nargs="+", metavar="[plot|review] SESSION")
+    label.add_argument(
+        "target",
+        nargs="+",
+        metavar="[plot | review] SESSION",
+        help="a session folder, after `plot` or `review` for those actions",
+    )
     label.add_argument(
         "--trial", type=int, action="append", metavar="N", help="only trial N (repeatable)"
     )
     label.add_argument(
         "--score", action="store_true", help="score the labels against /sim/truth (simulation)"
     )
-    label.add_argument("--config", type=Path, help="labeller thresholds from a TOML or JSON file")
+    label.add_argument(
+        "--config", type=Path, metavar="FILE", help="labeller thresholds from a TOML or JSON file"
+    )
     auto = label.add_argument_group("labeller thresholds (defaults in parentheses)")
     for name, kind, text in LABEL_THRESHOLDS:
-        auto.add_argument(f"--{name.replace('_', '-')}", dest=name, type=kind, help=text)
+        auto.add_argument(
+            f"--{name.replace('_', '-')}", dest=name, type=kind, metavar="V", help=text
+        )
     plot = label.add_argument_group("plot")
     plot.add_argument("--out", type=Path, help="folder for the PNGs (default SESSION/labels/plots)")
     review = label.add_argument_group("review (a person's labels)")
