@@ -326,3 +326,14 @@ def test_camera_features_are_configurable_from_a_file(tmp_path, slip):
     assert ds.manifest["config"]["split"]["seed"] == 2
     config.write_text("[camera]\nno_such_setting = 1\n")
     assert main([*args, "--overwrite"]) == 2
+
+
+def test_a_plant_set_comes_whole_by_session_and_loads_with_the_rest(tmp_path, slip, pick):
+    out = tmp_path / "plant"
+    args = ["dataset", "build", "--train", str(slip), "--plant", str(pick), "--out", str(out)]
+    assert main([*args, "--workers", "1"]) == 0
+    ds = datasets.load(out)
+    assert list(ds.frames) == ["train", "val", "test", "plant"]
+    assert set(ds["plant"]["session"]) == {pick.name}
+    assert ds.manifest["splits"]["plant"]["trials"] == 4
+    assert list(datasets.load(out, splits=["train"]).frames) == ["train"]

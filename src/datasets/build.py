@@ -26,7 +26,7 @@ from datasets.errors import BadInputError, DatasetError
 from datasets.extract import Column, TrialTable, extract
 from datasets.labels import CLASS_RULE
 from datasets.sources import QAConfig, TrialSource, discover
-from datasets.splits import SPLITS, by_trial, check_fractions
+from datasets.splits import SESSION_ONLY_SPLITS, SPLITS, by_trial, check_fractions
 from rig.samples import GRASP_STATES
 
 FORMAT = "rig-dataset/1"
@@ -72,8 +72,9 @@ def build_dataset(
     """Build a dataset in `out`; returns its manifest.
 
     Either `sessions` with a seeded split by trial, or `by_session` mapping each split
-    name to its sessions. Bad trials are refused (`BadInputError` naming each one)
-    unless `skip_bad`, in which case they are left out and listed in the manifest.
+    name (train, val, test, and optionally plant) to its sessions. Bad trials are
+    refused (`BadInputError` naming each one) unless `skip_bad`, in which case they are
+    left out and listed in the manifest.
     """
     cfg = config or BuildConfig()
     out = Path(out)
@@ -83,7 +84,7 @@ def build_dataset(
     if by_session:
         if sessions:
             raise DatasetError("give sessions either positionally or with --train/--val/--test")
-        unknown = set(by_session) - set(SPLITS)
+        unknown = set(by_session) - set(SPLITS) - set(SESSION_ONLY_SPLITS)
         if unknown:
             raise DatasetError(f"unknown split(s): {', '.join(sorted(unknown))}")
         for split, paths in by_session.items():
@@ -128,8 +129,9 @@ def build_dataset(
     pca = fit_pca(_train_thumbs([tables[s.trial_id] for s in train]), cfg.camera, cfg.seed)
     out.mkdir(parents=True, exist_ok=True)
     feature_cols = [c for c in columns if c.feature] + _camera_columns(cfg.camera)
+    names = [*SPLITS, *(x for x in SESSION_ONLY_SPLITS if by_session and by_session.get(x))]
     split_tables = {}
-    for split in SPLITS:
+    for split in names:
         members = [s for s in used if split_of[s.trial_id] == split]
         split_tables[split] = _split_table(split, members, tables, columns, cfg.camera, pca)
     tables_meta = {}
@@ -308,7 +310,7 @@ def _all_columns(columns: list[Column], feature_cols: list[Column]) -> list[dict
 
 def _split_counts(used, split_of, split_tables) -> dict:
     out = {}
-    for split in SPLITS:
+    for split in split_tables:
         members = [s for s in used if split_of[s.trial_id] == split]
         codes = split_tables[split].column("label_code").to_numpy()
         counts = Counter(codes.tolist())

@@ -11,7 +11,6 @@ import pyarrow.parquet as pq
 
 from datasets.build import FORMAT, MANIFEST
 from datasets.errors import DatasetError
-from datasets.splits import SPLITS
 
 
 @dataclass(frozen=True)
@@ -81,10 +80,12 @@ class Dataset:
         return MinMaxScaler().fit(bounds)
 
 
-def load(path: Path, splits=SPLITS, verify: bool = True) -> Dataset:
+def load(path: Path, splits=None, verify: bool = True) -> Dataset:
     """Open a dataset folder made by `rig dataset build`.
 
-    Returns a `Dataset`: `ds["train"]` is a pandas frame (one row per 150 Hz sample),
+    `splits` names the tables to read (default: every one it has — train, val, test and,
+    where it was built with one, plant). Returns a `Dataset`: `ds["train"]` is a pandas
+    frame (one row per 150 Hz sample),
     `ds.arrays("train")` gives `X, y, groups, t_s, feature_names, classes`, and
     `ds.scaler()` the [0, 1] normalisation fit on the training split. With `verify`, each
     table's sha256 is checked against the manifest.
@@ -100,7 +101,7 @@ def load(path: Path, splits=SPLITS, verify: bool = True) -> Dataset:
     if manifest.get("format") != FORMAT:
         raise DatasetError(f"{file} is format {manifest.get('format')!r}, not {FORMAT!r}")
     frames = {}
-    for split in splits:
+    for split in manifest["tables"] if splits is None else splits:
         meta = manifest["tables"].get(split)
         if meta is None:
             raise DatasetError(f"{path} has no {split!r} split")

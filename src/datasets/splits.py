@@ -1,6 +1,7 @@
 """Assign whole trials to train / validation / test; never rows.
 
-Two ways, as the paper collected its sets: by whole session (`by_session`), or by trial
+Two ways, as the paper collected its sets: by whole session (`by_session`, which may add
+a `plant` set of real-plant sessions to train / val / test), or by trial
 drawn from a seed and stratified by the labelled outcome (`by_trial`): within each
 outcome, trials sorted by id are shuffled with `numpy.random.default_rng(seed)` and cut
 by the fractions with the largest-remainder rule, so each split gets its share of each
@@ -12,6 +13,8 @@ import numpy as np
 from datasets.errors import DatasetError
 
 SPLITS = ("train", "val", "test")
+# sets that only come whole, by session: the paper's real-plant trials
+SESSION_ONLY_SPLITS = ("plant",)
 
 
 def by_trial(outcomes: dict[str, str], seed: int, fractions=(0.7, 0.15, 0.15)) -> dict[str, str]:

@@ -12,14 +12,16 @@ def dataset_command(args, console: Console) -> int:
     if args.action != "build":
         raise ConfigError(f"unknown dataset action {args.action!r}; try `rig dataset build`")
     from datasets.build import build_dataset
-    from datasets.splits import SPLITS
+    from datasets.splits import SESSION_ONLY_SPLITS, SPLITS
 
     config = build_config(args)
-    by_session = {s: getattr(args, s) for s in SPLITS if getattr(args, s)}
+    by_session = {
+        s: getattr(args, s) for s in (*SPLITS, *SESSION_ONLY_SPLITS) if getattr(args, s, None)
+    }
     if by_session and args.sessions:
         raise ConfigError(
             "give sessions either positionally (split by trial, --seed) or with "
-            "--train/--val/--test (split by session), not both"
+            "--train/--val/--test/--plant (split by session), not both"
         )
     if (args.seed is not None or args.fractions) and by_session:
         raise ConfigError("--seed and --fractions split by trial; they do not go with --train")
