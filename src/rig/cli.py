@@ -184,6 +184,13 @@ def _dataset_parser(sub) -> None:
         dataset.add_argument(
             f"--{split}", nargs="+", type=Path, metavar="SESSION", help=f"sessions for {split}"
         )
+    dataset.add_argument(
+        "--plant",
+        nargs="+",
+        type=Path,
+        metavar="SESSION",
+        help="sessions of real-plant trials: a fourth set, by session only",
+    )
     dataset.add_argument("--seed", type=int, help="seed of the split by trial (default 0)")
     dataset.add_argument(
         "--fractions",
