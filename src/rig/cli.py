@@ -44,6 +44,12 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="simulate every device (with --rig: that rig's motion and limits)",
     )
+    run.add_argument(
+        "--wire-sim",
+        action="store_true",
+        help="run the real drivers against simulators on their real transports "
+        "(fake xArm controller on 127.0.0.2, sensor board on a pty, camera from a file)",
+    )
     run.add_argument("--seed", type=int, help="session seed (default: drawn and recorded)")
     run.add_argument(
         "--out",
@@ -88,7 +94,37 @@ def _parser() -> argparse.ArgumentParser:
         "each, exit non-zero if any failed.",
     )
     check.add_argument("--rig", type=Path, help="rig file (default: the built-in simulated rig)")
+    check.add_argument(
+        "--wire-sim",
+        action="store_true",
+        help="run the real drivers against simulators on their real transports",
+    )
     check.set_defaults(handler=_check)
+
+    calibrate = sub.add_parser("calibrate", help="calibrate the sensor board's IMUs at rest")
+    calibrate.add_argument("what", choices=["imu"], help="what to calibrate")
+    calibrate.add_argument("--rig", type=Path, help="rig file with the real sensor board")
+    calibrate.add_argument("--seconds", type=float, default=5.0, help="how long to average")
+    calibrate.add_argument(
+        "--write",
+        action="store_true",
+        help="store the biases in the rig file's [calibration.imu] section",
+    )
+    calibrate.add_argument(
+        "--wire-sim", action="store_true", help="calibrate the simulated board on its pty instead"
+    )
+    calibrate.set_defaults(handler=_calibrate)
+
+    sim = sub.add_parser(
+        "sim",
+        help="start a wire-level simulator for a real driver",
+        description="board: the sensor board on a pty (prints the port); "
+        "xarm: the fake xArm controller on 127.0.0.N. "
+        "Options after the name go to the simulator (--help).",
+    )
+    sim.add_argument("simulator", choices=["board", "xarm"])
+    sim.add_argument("simulator_args", nargs=argparse.REMAINDER)
+    sim.set_defaults(handler=_sim)
 
     recover = sub.add_parser("recover", help="rebuild readable files from crashed .partial trials")
     recover.add_argument("session", type=Path)
@@ -96,6 +132,7 @@ def _parser() -> argparse.ArgumentParser:
 
     _label_parser(sub)
     _dataset_parser(sub)
+    _analyze_parser(sub)
     return p
 
 
@@ -214,6 +251,131 @@ def _dataset_parser(sub) -> None:
     dataset.set_defaults(handler=_dataset)
 
 
+def _analyze_parser(sub) -> None:
+    analyze = sub.add_parser(
+        "analyze",
+        help="grasp-state classifiers and the paper's evaluation",
+        description="Train and evaluate random-forest and LSTM grasp-state models on a "
+        "dataset from `rig dataset build`, and reproduce the paper's ablation and sensor "
+        "combinations. Each writes a Markdown report with PNG figures.",
+    )
+    actions = analyze.add_subparsers(title="actions", metavar="ACTION", dest="action")
+    sensors = "imu, ir, tension, tactile, camera_com, camera_regions, camera_pixels, camera_pca"
+    train = actions.add_parser(
+        "train",
+        help="fit one model on the training split",
+        description="Fit a model on --dataset's training split, score it on the validation "
+        "split and write it to the --out folder (skops or state_dict, model.json, report.md).",
+    )
+    train.add_argument("--dataset", type=Path, required=True, help="dataset folder")
+    train.add_argument(
+        "--sensors", required=True, help=f"sensors joined with +, e.g. imu+tension ({sensors})"
+    )
+    train.add_argument("--model", choices=["rf", "lstm"], default="rf", help="default rf")
+    train.add_argument("--out", type=Path, required=True, help="new folder for the model")
+    evaluate = actions.add_parser(
+        "evaluate",
+        help="score a model on one split of a dataset",
+        description="Predict every sample of --split, then write per-class scores, event "
+        "counts, a confusion matrix and per-trial timelines (default MODEL/evaluate-…).",
+    )
+    evaluate.add_argument("model_dir", type=Path, metavar="MODEL", help="model folder")
+    evaluate.add_argument("--dataset", type=Path, required=True, help="dataset folder")
+    evaluate.add_argument("--split", default="test", help="train, val, test or plant (test)")
+    evaluate.add_argument("--out", type=Path, help="report folder")
+    ablation = actions.add_parser(
+        "ablation",
+        help="one model per single sensor, F1 per state (the paper's ablation)",
+        description="Fit one model per sensor and tabulate per-state F1 on --split, or the "
+        "mean over --folds K folds of the training and validation trials (split by trial).",
+    )
+    ablation.add_argument("--dataset", type=Path, required=True, help="dataset folder")
+    ablation.add_argument("--split", default="val", help="split to score on (val)")
+    ablation.add_argument("--folds", type=int, default=0, help="cross-validation folds (0: none)")
+    ablation.add_argument("--out", type=Path, help="report folder (reports/<dataset>-ablation)")
+    combos = actions.add_parser(
+        "combos",
+        help="the paper's twelve sensor combinations: events on test and plant",
+        description="Fit each combination on the training split; tabulate the event counts "
+        "on the test and (where the dataset has one) plant split in the paper's layout, "
+        "RF with the LSTM in brackets, and per-class F1.",
+    )
+    combos.add_argument("--dataset", type=Path, required=True, help="dataset folder")
+    combos.add_argument(
+        "--sensors", action="append", metavar="SET", help="a combination instead (repeatable)"
+    )
+    combos.add_argument(
+        "--plant",
+        type=Path,
+        metavar="DATASET",
+        help="a dataset of real-plant trials: all its trials are the Plant Data column",
+    )
+    combos.add_argument("--out", type=Path, help="report folder (reports/<dataset>-combos)")
+    for action in (ablation, combos):
+        action.add_argument(
+            "--model",
+            choices=["rf", "lstm", "both"],
+            help="default both where PyTorch is installed, else rf",
+        )
+    for action in (train, evaluate, ablation, combos):
+        action.add_argument(
+            "--jobs", type=int, default=-1, help="processes/threads (-1: all cores)"
+        )
+        action.add_argument(
+            "--filter", type=int, help="majority-vote window on predictions (rf 0, lstm 15)"
+        )
+        action.add_argument(
+            "--overwrite", action="store_true", help="write into a folder that is not empty"
+        )
+        action.set_defaults(handler=_analyze)
+    for action in (evaluate, combos):
+        action.add_argument("--trials", type=int, default=6, help="per-trial timelines to draw (6)")
+    for action in (train, ablation, combos):
+        action.add_argument("--seed", type=int, default=0, help="seed of every model (0)")
+        rf = action.add_argument_group(
+            "random forest (the paper's forest; --stride 1 --max-samples 1 fits every window)"
+        )
+        rf.add_argument("--trees", type=int, default=100, help="n_estimators (100)")
+        rf.add_argument("--stride", type=int, default=5, help="keep every Nth training window (5)")
+        rf.add_argument(
+            "--max-samples",
+            type=float,
+            default=0.5,
+            help="fraction of the training rows each tree draws (0.5)",
+        )
+        rf.add_argument("--window", type=int, default=25, help="FFT window, samples (25)")
+        lstm = action.add_argument_group("LSTM (defaults: the paper's)")
+        lstm.add_argument("--epochs", type=int, default=30, help="epochs (30)")
+        lstm.add_argument("--lr", type=float, default=5e-4, help="learning rate (5e-4)")
+        lstm.add_argument("--hidden", type=int, default=32, help="hidden units (32)")
+        lstm.add_argument("--batch", type=int, default=256, help="batch size (256)")
+        lstm.add_argument(
+            "--lstm-subsample",
+            type=int,
+            default=1,
+            metavar="N",
+            help="each epoch trains on a fresh random 1/N of the sequences (1: all)",
+        )
+        lstm.add_argument(
+            "--device", default="auto", help="cpu, cuda, cuda:N or auto: a GPU if present (auto)"
+        )
+    analyze.set_defaults(handler=_analyze_help(analyze))
+
+
+def _analyze_help(parser):
+    def show(args, console: Console) -> int:
+        parser.print_help()
+        return EXIT_USAGE
+
+    return show
+
+
+def _analyze(args, console: Console) -> int:
+    from rig.commands.analyze import analyze_command
+
+    return analyze_command(args, console)
+
+
 def _run(args, console: Console) -> int:
     from rig.commands.run import run_command
 
@@ -238,6 +400,18 @@ def _check(args, console: Console) -> int:
     from rig.commands.check import check_command
 
     return check_command(args, console)
+
+
+def _calibrate(args, console: Console) -> int:
+    from rig.commands.calibrate import calibrate_command
+
+    return calibrate_command(args, console)
+
+
+def _sim(args, console: Console) -> int:
+    from rig.commands.sim import sim_command
+
+    return sim_command(args, console)
 
 
 def _recover(args, console: Console) -> int:
