@@ -2,6 +2,7 @@
 
 from collections import Counter
 
+from rich import box
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
@@ -53,9 +54,10 @@ class HeadlessProgress:
 
 def summary_table(results: list[TrialResult]) -> Table:
     """One row per attempt and a totals caption: what the session recorded."""
-    table = Table(title="session summary")
-    columns = ("trial", "status", "outcome", "qa", "slip", "seconds", "messages")
-    for col in (*columns, "dropped", "gaps"):
+    # a light box and short headers: an 80-column terminal shows every outcome whole
+    table = Table(title="session summary", box=box.SIMPLE_HEAD)
+    columns = ("trial", "status", "outcome", "qa", "slip", "s", "msgs")
+    for col in (*columns, "drop", "gaps"):
         left = col in ("status", "outcome", "qa")
         table.add_column(col, justify="left" if left else "right", no_wrap=True)
     for r in results:
