@@ -1,0 +1,70 @@
+"""Grasp-state classifiers and the paper's evaluation, on datasets the suite builds.
+
+Random forest (|FFT| of the IMU over causal 25-sample windows) and LSTM (15-sample
+sequences, PyTorch as an optional extra), the 15-sample majority filter, per-class
+metrics, the paper's event counts, the ablation and the sensor combinations, Markdown
+reports with PNG figures. Reads datasets through `datasets`; never imports a hardware
+backend, a protocol or the recorder.
+"""
+
+from analysis.ablation import ablation
+from analysis.combos import BEST, combos
+from analysis.data import Data, Split, from_dataset, load_data
+from analysis.errors import (
+    AnalysisError,
+    FeatureMismatchError,
+    MissingExtraError,
+    UnknownSensorError,
+)
+from analysis.events import EVENTS, EventConfig, count_events, trial_events
+from analysis.filters import majority
+from analysis.forest import ForestConfig
+from analysis.lstm import LSTMConfig, has_torch
+from analysis.metrics import classification
+from analysis.model import GraspModel
+from analysis.persist import check_features, load, save
+from analysis.sensors import (
+    BASELINE,
+    PAPER_COMBINATIONS,
+    SENSORS,
+    SINGLE_SENSORS,
+    SensorSet,
+    sensor_set,
+)
+from analysis.train import Evaluation, evaluate, fit
+
+__all__ = [
+    "BASELINE",
+    "BEST",
+    "EVENTS",
+    "PAPER_COMBINATIONS",
+    "SENSORS",
+    "SINGLE_SENSORS",
+    "AnalysisError",
+    "Data",
+    "Evaluation",
+    "EventConfig",
+    "FeatureMismatchError",
+    "ForestConfig",
+    "GraspModel",
+    "LSTMConfig",
+    "MissingExtraError",
+    "SensorSet",
+    "Split",
+    "UnknownSensorError",
+    "ablation",
+    "check_features",
+    "classification",
+    "combos",
+    "count_events",
+    "evaluate",
+    "fit",
+    "from_dataset",
+    "has_torch",
+    "load",
+    "load_data",
+    "majority",
+    "save",
+    "sensor_set",
+    "trial_events",
+]

@@ -1,0 +1,88 @@
+"""The paper's ablation: one model per single sensor, per-class F1 on the validation split.
+
+With `folds` > 1 each sensor is instead cross-validated over the training and validation
+trials together (split by trial, stratified by outcome, normalisation refit per fold),
+and the table gives the mean F1 over folds.
+"""
+
+import time
+
+import numpy as np
+
+from analysis.data import Data
+from analysis.parallel import Task, fold_data, run_tasks
+from analysis.sensors import SINGLE_SENSORS, SensorSet
+
+
+def ablation(
+    data: Data,
+    configs: dict,
+    sensors: tuple[SensorSet, ...] = SINGLE_SENSORS,
+    split: str = "val",
+    folds: int = 0,
+    seed: int = 0,
+    jobs: int = 1,
+    log=lambda line: None,
+) -> dict:
+    """Per-class precision, recall and F1 of each (sensor, model) in `configs` ({kind: config})."""
+    start = time.perf_counter()
+    present = [s for s in sensors if _has(data, s)]
+    tasks = []
+    for s in present:
+        for kind, config in configs.items():
+            if folds > 1:
+                tasks += [Task(s.key, kind, config, ("val",), fold) for fold in range(folds)]
+            else:
+                data.split(split)
+                tasks.append(Task(s.key, kind, config, (split,)))
+    pool = tuple(p for p in ("train", "val") if p in data.splits)
+
+    def data_of(task: Task) -> Data:
+        return fold_data(data, pool, folds, task.fold, seed) if folds > 1 else data
+
+    runs = run_tasks(tasks, data_of, jobs, None, log)
+    results: dict = {}
+    for s in present:
+        results[s.key] = {}
+        for kind in configs:
+            mine = [r for r in runs if r["sensors"] == s.key and r["kind"] == kind]
+            scored = [r["splits"]["val" if folds > 1 else split]["metrics"] for r in mine]
+            results[s.key][kind] = _mean(scored, data.classes)
+            results[s.key][kind]["fit_seconds"] = sum(r["fit_seconds"] for r in mine)
+    return {
+        "split": "cross-validation" if folds > 1 else split,
+        "folds": folds,
+        "models": list(configs),
+        "configs": {k: c.as_dict() for k, c in configs.items()},
+        "sensors": [s.key for s in present],
+        "missing_sensors": [s.key for s in sensors if s not in present],
+        "classes": data.classes,
+        "dataset": data.info,
+        "results": results,
+        "timing": {"seconds": round(time.perf_counter() - start, 2), "jobs": jobs},
+    }
+
+
+def _has(data: Data, s: SensorSet) -> bool:
+    from analysis.errors import UnknownSensorError
+    from analysis.sensors import columns
+
+    try:
+        columns(data.features, s)
+    except UnknownSensorError:
+        return False
+    return True
+
+
+def _mean(scored: list[dict], classes: list[str]) -> dict:
+    out = {"per_class": {}}
+    for c in classes:
+        entry = {}
+        for key in ("precision", "recall", "f1"):
+            values = np.array([m["per_class"][c][key] for m in scored])
+            entry[key] = float(values.mean())
+            if len(values) > 1:
+                entry[f"{key}_std"] = float(values.std(ddof=1))
+        out["per_class"][c] = entry
+    out["macro_f1"] = float(np.mean([m["macro_f1"] for m in scored]))
+    return out

@@ -1,0 +1,58 @@
+"""The paper's sensor combinations: each fit on training, scored on test and plant trials.
+
+For every combination (default: the paper's twelve) and model, per-class metrics on the
+validation, test and (where the dataset has one) plant splits and the event counts of
+each; the predictions are kept for the figures.
+"""
+
+import time
+
+from analysis.data import PLANT, Data
+from analysis.events import EventConfig
+from analysis.parallel import Task, run_tasks
+from analysis.sensors import PAPER_COMBINATIONS, SensorSet
+
+BEST = "imu+tension+tactile+camera_com"  # the paper's best combination
+
+
+def combos(
+    data: Data,
+    configs: dict,
+    combinations: tuple[SensorSet, ...] = PAPER_COMBINATIONS,
+    events: EventConfig | None = None,
+    jobs: int = 1,
+    log=lambda line: None,
+) -> dict:
+    """Fit every (combination, model) of `configs` ({kind: config}) and score it."""
+    start = time.perf_counter()
+    splits = tuple(s for s in ("val", "test", PLANT) if s in data.splits)
+    data.split("test")
+    tasks = [
+        Task(c.key, kind, config, splits, keep_predictions=True)
+        for c in combinations
+        for kind, config in configs.items()
+    ]
+    runs = run_tasks(tasks, lambda task: data, jobs, events, log)
+    results = {c.key: {} for c in combinations}
+    predictions = {c.key: {} for c in combinations}
+    for r in runs:
+        results[r["sensors"]][r["kind"]] = {
+            "fit_seconds": r["fit_seconds"],
+            "rows_fitted": r["rows_fitted"],
+            "history": r["history"],
+            "splits": r["splits"],
+        }
+        predictions[r["sensors"]][r["kind"]] = r["predictions"]
+    return {
+        "combinations": [c.key for c in combinations],
+        "labels": {c.key: c.label for c in combinations},
+        "models": list(configs),
+        "configs": {k: c.as_dict() for k, c in configs.items()},
+        "splits": list(splits),
+        "classes": data.classes,
+        "dataset": data.info,
+        "events_config": (events or EventConfig()).as_dict(),
+        "results": results,
+        "predictions": predictions,
+        "timing": {"seconds": round(time.perf_counter() - start, 2), "jobs": jobs},
+    }

@@ -1,0 +1,162 @@
+"""A dataset's splits as plain arrays, ready to ship to worker processes."""
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from analysis.errors import AnalysisError
+
+PLANT = "plant"  # a split of real-plant trials, where a dataset has one
+
+
+@dataclass
+class Split:
+    """One split: `X[:, j]` is feature j of the dataset; `groups` are trial indices."""
+
+    X: np.ndarray  # (rows, features) float32, not normalised
+    y: np.ndarray  # (rows,) int64
+    groups: np.ndarray  # (rows,) int64 index into trial_ids, contiguous per trial
+    trial_ids: list[str]
+    t_s: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.y)
+
+
+@dataclass
+class Data:
+    """What the analysis needs of a dataset: features, normalisation, classes, splits."""
+
+    features: list[dict]
+    normalisation: dict
+    classes: list[str]
+    splits: dict[str, Split]
+    info: dict = field(default_factory=dict)
+
+    @property
+    def feature_names(self) -> list[str]:
+        return [f["name"] for f in self.features]
+
+    def split(self, name: str) -> Split:
+        if name not in self.splits:
+            raise AnalysisError(
+                f"the dataset has no {name!r} split; it has {', '.join(self.splits) or 'none'}"
+            )
+        return self.splits[name]
+
+    def take(self, split: str, names: list[str]) -> np.ndarray:
+        """The raw columns `names` of a split, in that order."""
+        index = [self.feature_names.index(n) for n in names]
+        return self.split(split).X[:, index]
+
+
+def from_dataset(dataset) -> Data:
+    """Arrays of every split a `datasets.Dataset` has loaded."""
+    splits = {}
+    for name in dataset.frames:
+        a = dataset.arrays(name)
+        ids, groups = np.unique(a.groups.astype(str), return_inverse=True)
+        order = np.argsort(groups, kind="stable")
+        if not np.array_equal(order, np.arange(len(order))):
+            # rows are written trial by trial, sorted by id; keep that order if a table is not
+            a = _reorder(a, order)
+            groups = groups[order]
+        splits[name] = Split(a.X, a.y, groups.astype(np.int64), ids.tolist(), a.t_s)
+    return Data(
+        features=list(dataset.manifest["features"]),
+        normalisation=dataset.manifest["normalisation"],
+        classes=dataset.classes,
+        splits=splits,
+        info=dataset_info(dataset),
+    )
+
+
+def _reorder(a, order):
+    from dataclasses import replace
+
+    return replace(a, X=a.X[order], y=a.y[order], groups=a.groups[order], t_s=a.t_s[order])
+
+
+def load_data(path: Path, splits: tuple[str, ...] | None = None) -> Data:
+    """Load a dataset folder (`rig dataset build`) with every split it has, plant included."""
+    import datasets
+
+    path = Path(path)
+    try:
+        manifest = json.loads((path / "manifest.json").read_text())
+        present = tuple(manifest.get("tables", {}))
+    except (OSError, ValueError):
+        present = ()  # datasets.load says what is wrong
+    wanted = splits or present or ("train", "val", "test")
+    missing = [s for s in wanted if present and s not in present]
+    if missing:
+        raise AnalysisError(
+            f"{path} has no {', '.join(map(repr, missing))} split; it has {', '.join(present)}"
+        )
+    return from_dataset(datasets.load(path, splits=wanted))
+
+
+def dataset_info(dataset) -> dict:
+    """Where a dataset is and what identifies it: the manifest's sha256, camera, PCA."""
+    m = dataset.manifest
+    manifest_file = Path(dataset.path) / "manifest.json"
+    return {
+        "path": str(dataset.path),
+        "name": Path(dataset.path).name,
+        "manifest_sha256": hashlib.sha256(manifest_file.read_bytes()).hexdigest(),
+        "format": m.get("format"),
+        "camera": m.get("config", {}).get("camera"),
+        "pca_sha256": digest(m.get("pca")),
+        "splits": {
+            s: {"trials": c.get("trials"), "outcomes": c.get("outcomes", {})}
+            for s, c in m.get("splits", {}).items()
+        },
+    }
+
+
+def digest(obj) -> str:
+    """sha256 of an object's canonical JSON."""
+    return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()
+
+
+def with_plant(data: Data, plant: Data, uses_pca: bool = False) -> Data:
+    """`data` with every trial of another dataset (real plants) as its `plant` split.
+
+    The other dataset must have the same feature columns, units and camera settings
+    (and, where `uses_pca`, the same frame PCA); its trials keep their own ids.
+    """
+    ours = {f["name"]: (f.get("unit"), f.get("description")) for f in data.features}
+    theirs = {f["name"]: (f.get("unit"), f.get("description")) for f in plant.features}
+    if ours != theirs or data.info.get("camera") != plant.info.get("camera"):
+        differ = sorted(n for n in ours.keys() | theirs.keys() if ours.get(n) != theirs.get(n))
+        raise AnalysisError(
+            f"plant dataset {plant.info.get('name')} has other features than "
+            f"{data.info.get('name')} ({', '.join(differ[:4]) or 'camera settings'}); "
+            "build both with the same rig and [camera] settings"
+        )
+    if uses_pca and data.info.get("pca_sha256") != plant.info.get("pca_sha256"):
+        raise AnalysisError("the plant dataset's camera_pca_* come from another PCA")
+    parts = [plant.splits[s] for s in plant.splits]
+    index = [plant.feature_names.index(n) for n in data.feature_names]
+    offsets = np.cumsum([0] + [len(p.trial_ids) for p in parts])
+    split = Split(
+        np.concatenate([p.X[:, index] for p in parts]),
+        np.concatenate([p.y for p in parts]),
+        np.concatenate([p.groups + o for p, o in zip(parts, offsets, strict=False)]),
+        [t for p in parts for t in p.trial_ids],
+        np.concatenate([p.t_s for p in parts]),
+    )
+    outcomes: dict[str, int] = {}
+    for s in plant.info.get("splits", {}).values():
+        for k, v in s.get("outcomes", {}).items():
+            outcomes[k] = outcomes.get(k, 0) + v
+    info = dict(data.info)
+    info["splits"] = dict(info.get("splits", {}))
+    info["splits"][PLANT] = {"trials": len(split.trial_ids), "outcomes": outcomes}
+    info["plant_dataset"] = {k: plant.info.get(k) for k in ("name", "path", "manifest_sha256")}
+    return Data(
+        data.features, data.normalisation, data.classes, {**data.splits, PLANT: split}, info
+    )

@@ -1,0 +1,181 @@
+"""Train a model on a dataset's training split; predict and score any split."""
+
+import platform
+import time
+from dataclasses import dataclass
+from importlib import metadata
+
+import numpy as np
+
+from analysis.data import Data, digest
+from analysis.errors import AnalysisError
+from analysis.events import EventConfig, count_events
+from analysis.forest import ForestConfig, fit_forest
+from analysis.lstm import LSTMConfig, cpu_threads, fit_lstm
+from analysis.metrics import classification
+from analysis.model import KINDS, GraspModel
+from analysis.scaling import MinMax
+from analysis.sensors import SensorSet, columns, sensor_set
+from analysis.windows import fft_names, strided_rows
+
+FORMAT = "rig-model/1"
+
+
+def default_config(kind: str, seed: int = 0):
+    if kind not in KINDS:
+        raise AnalysisError(f"unknown model {kind!r}; models are {', '.join(KINDS)}")
+    return ForestConfig(seed=seed) if kind == "rf" else LSTMConfig(seed=seed)
+
+
+def fit(
+    data: Data,
+    sensors: "SensorSet | str",
+    kind: str = "rf",
+    config: ForestConfig | LSTMConfig | None = None,
+    jobs: int = 1,
+    validate: bool = True,
+    log=lambda line: None,
+) -> GraspModel:
+    """Fit one model on `data`'s training split; score it on `val` when there is one."""
+    sensors = sensor_set(sensors)
+    cfg = config or default_config(kind)
+    if isinstance(cfg, ForestConfig) != (kind == "rf"):
+        raise AnalysisError(f"a {type(cfg).__name__} does not configure a {kind!r} model")
+    periodic, other = columns(data.features, sensors)
+    inputs = periodic + other
+    scaler = MinMax.from_manifest(data.normalisation, inputs)
+    train = data.split("train")
+    Xn = scaler.apply(data.take("train", inputs))
+    start = time.perf_counter()
+    history = None
+    if kind == "rf":
+        p = len(periodic)
+        estimator = fit_forest(Xn[:, :p], Xn[:, p:], train.y, train.groups, cfg, jobs)
+        model_features = fft_names(periodic, other, cfg.window)
+    else:
+        val = None
+        if validate and "val" in data.splits:
+            v = data.split("val")
+            val = (scaler.apply(data.take("val", inputs)), v.y, v.groups)
+        estimator, history = fit_lstm(
+            Xn, train.y, train.groups, len(data.classes), cfg, val, cpu_threads(jobs), log
+        )
+        model_features = inputs
+    fit_s = time.perf_counter() - start
+    if kind == "rf":
+        rows = len(strided_rows(train.groups, cfg.stride))
+    else:
+        rows = -(-len(train) // cfg.subsample)  # per epoch
+    model = GraspModel(kind, sensors, periodic, other, scaler, cfg, data.classes, estimator)
+    model.meta = {
+        "format": FORMAT,
+        "kind": kind,
+        "sensors": sensors.key,
+        "sensor_label": sensors.label,
+        "periodic": periodic,
+        "other": other,
+        "inputs": [_signature(next(f for f in data.features if f["name"] == n)) for n in inputs],
+        "model_features": model_features,
+        "normalisation": scaler.as_dict(),
+        "config": cfg.as_dict(),
+        "classes": list(data.classes),
+        "dataset": _dataset_identity(data, inputs),
+        "training": {
+            "trials": len(train.trial_ids),
+            "rows": int(len(train)),
+            "rows_fitted": int(rows),
+            "fit_seconds": round(fit_s, 3),
+            "jobs": jobs,
+            "history": history,
+        },
+        "versions": versions(kind),
+    }
+    log(f"fitted {kind} on {sensors.key}: {rows} rows in {fit_s:.1f} s")
+    if validate and "val" in data.splits:
+        model.meta["training"]["val"] = evaluate(model, data, "val", jobs).summary()
+    return model
+
+
+@dataclass
+class Evaluation:
+    """A model's predictions on one split and what they score."""
+
+    split: str
+    y_true: np.ndarray
+    y_pred: np.ndarray
+    groups: np.ndarray
+    trial_ids: list[str]
+    t_s: np.ndarray
+    metrics: dict
+    events: dict
+
+    def summary(self) -> dict:
+        """The numbers, without the per-sample arrays (JSON-ready)."""
+        return {
+            "split": self.split,
+            "trials": len(self.trial_ids),
+            "metrics": self.metrics,
+            "events": {k: v for k, v in self.events.items() if k != "trials"},
+        }
+
+
+def evaluate(
+    model: GraspModel,
+    data: Data,
+    split: str,
+    jobs: int = 1,
+    events: EventConfig | None = None,
+    filter_window: int | None = None,
+) -> Evaluation:
+    """Predict every sample of `split` and score it: per-class metrics and event counts."""
+    groups = data.split(split).groups
+    y_pred = model.predict(data.take(split, model.inputs), groups, jobs, filter_window)
+    return evaluation_from(data, split, y_pred, events)
+
+
+def _signature(f: dict) -> dict:
+    return {k: f.get(k) for k in ("name", "unit", "source", "field", "index", "description")}
+
+
+def _dataset_identity(data: Data, inputs: list[str]) -> dict:
+    info = dict(data.info)
+    uses_camera = any(n.startswith("camera_") for n in inputs)
+    info["camera"] = info.get("camera") if uses_camera else None
+    if not any(n.startswith("camera_pca_") for n in inputs):
+        info["pca_sha256"] = None
+    info["normalisation_sha256"] = digest(data.normalisation)
+    return info
+
+
+def versions(kind: str) -> dict:
+    out = {"python": platform.python_version()}
+    packages = ["rig-suite", "numpy", "scikit-learn", "skops"]
+    if kind == "lstm":
+        packages.append("torch")
+    for name in packages:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def evaluation_from(
+    data: Data, split: str, y_pred: np.ndarray, events: dict | EventConfig | None = None
+) -> Evaluation:
+    """An `Evaluation` of predictions made elsewhere (a worker) on `split`."""
+    if isinstance(events, dict):
+        events = EventConfig(**events)
+    s = data.split(split)
+    y_pred = np.asarray(y_pred, dtype=np.int64)
+    names = np.asarray(s.trial_ids, dtype=object)[s.groups]
+    return Evaluation(
+        split,
+        s.y,
+        y_pred,
+        s.groups,
+        s.trial_ids,
+        s.t_s,
+        classification(s.y, y_pred, data.classes),
+        count_events(s.y, y_pred, names, data.classes, events),
+    )
