@@ -54,9 +54,11 @@ class Data:
 
 
 def from_dataset(dataset) -> Data:
-    """Arrays of every split a `datasets.Dataset` has loaded."""
+    """Arrays of every split a `datasets.Dataset` has loaded; an empty split counts as absent."""
     splits = {}
     for name in dataset.frames:
+        if len(dataset.frames[name]) == 0:
+            continue
         a = dataset.arrays(name)
         ids, groups = np.unique(a.groups.astype(str), return_inverse=True)
         order = np.argsort(groups, kind="stable")
@@ -128,6 +130,10 @@ def with_plant(data: Data, plant: Data, uses_pca: bool = False) -> Data:
     The other dataset must have the same feature columns, units and camera settings
     (and, where `uses_pca`, the same frame PCA); its trials keep their own ids.
     """
+    if PLANT in data.splits:
+        raise AnalysisError(
+            f"{data.info.get('name')} has a plant split of its own; leave out the plant dataset"
+        )
     ours = {f["name"]: (f.get("unit"), f.get("description")) for f in data.features}
     theirs = {f["name"]: (f.get("unit"), f.get("description")) for f in plant.features}
     if ours != theirs or data.info.get("camera") != plant.info.get("camera"):

@@ -1,0 +1,295 @@
+"""Grasp-state classifiers on a small simulated dataset: sensors, windows, filter, models,
+persistence, reports and the `rig analyze` commands."""
+
+import json
+import os
+import re
+import shutil
+
+import numpy as np
+import pytest
+
+import datasets
+from analysis import (
+    PAPER_COMBINATIONS,
+    SENSORS,
+    AnalysisError,
+    FeatureMismatchError,
+    ForestConfig,
+    LSTMConfig,
+    UnknownSensorError,
+    combos,
+    evaluate,
+    fit,
+    load,
+    load_data,
+    majority,
+    save,
+    sensor_set,
+)
+from analysis.ablation import ablation
+from analysis.report import TIMING, write_combos_report
+from analysis.sensors import columns
+from analysis.windows import fft_features, window_view
+from datasets.build import BuildConfig, build_dataset
+from datasets.labelling import label_session
+from rig.cli import main
+from tests.conftest import record_session
+from tests.datasets_sessions import session
+
+FAST = ForestConfig(n_estimators=12, stride=3, seed=3)
+BEST = "imu+tension+tactile+camera_com"
+
+
+@pytest.fixture(scope="module")
+def dataset_dir(tmp_path_factory):
+    base = tmp_path_factory.getbasetemp()
+    out = tmp_path_factory.mktemp("analysis") / "ds"
+    sessions = [session(base, "slip"), session(base, "pick")]
+    build_dataset(out, sessions, config=BuildConfig(seed=1, fractions=(0.5, 0.25, 0.25)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def data(dataset_dir):
+    return load_data(dataset_dir)
+
+
+@pytest.fixture(scope="module")
+def forest(data):
+    return fit(data, BEST, "rf", FAST, jobs=1)
+
+
+def test_sensor_sets_are_canonical_and_unknown_names_are_listed():
+    assert sensor_set("tension+imu") == sensor_set(["imu", "tension"])
+    assert sensor_set("tension+imu").key == "imu+tension"
+    assert sensor_set("imu+camera_com").label == "IMU/Camera"
+    with pytest.raises(UnknownSensorError) as e:
+        sensor_set("imu+force")
+    assert "force" in str(e.value) and all(s in str(e.value) for s in SENSORS)
+    assert len(set(PAPER_COMBINATIONS)) == 12
+    assert PAPER_COMBINATIONS[0].key == "imu+ir"
+    assert PAPER_COMBINATIONS[-1].key == BEST
+
+
+def test_sensors_map_to_the_manifest_columns(data):
+    periodic, other = columns(data.features, sensor_set("imu+tension+camera_com"))
+    assert len(periodic) == 18 and all(re.match(r"(accel|gyro)_\d_\d$", c) for c in periodic)
+    assert other == ["tension", "camera_com_x", "camera_com_y"]
+    for name, count in [("camera_regions", 7), ("camera_pca", 5), ("camera_pixels", 1)]:
+        assert len(columns(data.features, sensor_set(name))[1]) == count
+    assert "loadcell_force_n" not in data.feature_names
+
+
+def test_windows_are_causal_per_trial_and_edge_padded():
+    rng = np.random.default_rng(0)
+    X = rng.random((40, 2)).astype(np.float32)
+    groups = np.repeat([0, 1], 20)
+    base = fft_features(X, X[:, :1], groups, length=5)
+    changed = X.copy()
+    changed[10:] += 1.0  # the future of rows < 10, and all of trial 1
+    after = fft_features(changed, changed[:, :1], groups, length=5)
+    assert np.array_equal(base[:10], after[:10])
+    view, first = window_view(X, groups, 5)
+    assert np.array_equal(view[first[20]], np.repeat(X[20:21].T, 5, axis=1))  # padded
+    assert np.array_equal(view[first[24]], X[20:25].T)
+    # a constant window has only the DC bin, which is its mean
+    assert np.allclose(base[20, 1:3], 0) and np.isclose(base[20, 0], X[20, 0])
+
+
+def test_majority_filter_is_causal_and_starts_again_each_trial():
+    pred = np.array([0, 1, 1, 0, 1, 1, 1, 3, 3, 3])
+    groups = np.array([0] * 7 + [1] * 3)
+    out = majority(pred, groups, 4, window=3)
+    # sample 1: votes (pad 0, 0, 1): 0; sample 2: (0, 1, 1): 1; sample 3: (1, 1, 0): 1
+    assert out.tolist() == [0, 0, 1, 1, 1, 1, 1, 3, 3, 3]
+    # a tie keeps the sample's own class: votes (0, 1) with window 2
+    assert majority(np.array([0, 1]), np.array([0, 0]), 4, window=2).tolist() == [0, 1]
+    changed = pred.copy()
+    changed[5:] = 2
+    assert np.array_equal(majority(changed, groups, 4, 3)[:5], out[:5])
+
+
+def test_forest_scores_the_simulated_test_split(data, forest):
+    ev = evaluate(forest, data, "test")
+    assert ev.metrics["samples"] == len(data.split("test"))
+    assert ev.metrics["macro_f1"] > 0.8
+    cm = np.array(ev.metrics["confusion"])
+    assert cm.sum() == len(ev.y_true) and np.trace(cm) == (ev.y_true == ev.y_pred).sum()
+    assert forest.meta["training"]["val"]["split"] == "val"
+
+
+def test_saved_forest_predicts_the_same_and_records_what_it_needs(tmp_path, data, forest):
+    folder = save(forest, tmp_path / "m")
+    meta = json.loads((folder / "model.json").read_text())
+    assert meta["sensors"] == BEST and meta["kind"] == "rf"
+    assert meta["dataset"]["manifest_sha256"] == data.info["manifest_sha256"]
+    assert len(meta["model_features"]) == 18 * 13 + 4
+    assert set(meta["normalisation"]["min"]) == set(forest.inputs)
+    assert meta["versions"]["scikit-learn"] and meta["versions"]["skops"]
+    loaded = load(folder)
+    X, g = data.take("test", loaded.inputs), data.split("test").groups
+    assert np.array_equal(loaded.predict(X, g), forest.predict(X, g))
+    with pytest.raises(AnalysisError, match="already holds a model"):
+        save(forest, folder)
+
+
+def test_loading_refuses_untrusted_types_and_tampered_files(tmp_path, forest):
+    import skops.io as sio
+    from sklearn.preprocessing import FunctionTransformer
+
+    folder = save(forest, tmp_path / "m")
+    sio.dump(FunctionTransformer(os.system), folder / "model.skops")
+    with pytest.raises(AnalysisError, match="does not match its sha256"):
+        load(folder)
+    meta = json.loads((folder / "model.json").read_text())
+    meta["estimator"]["sha256"] = (
+        __import__("hashlib").sha256((folder / "model.skops").read_bytes()).hexdigest()
+    )
+    (folder / "model.json").write_text(json.dumps(meta))
+    with pytest.raises(AnalysisError, match="holds types a forest does not"):
+        load(folder)
+
+
+def test_a_model_refuses_a_dataset_with_other_features(tmp_path, dataset_dir, forest, capsys):
+    from analysis import check_features
+
+    folder = save(forest, tmp_path / "m")
+    copy = tmp_path / "other"
+    shutil.copytree(dataset_dir, copy)
+    manifest = json.loads((copy / "manifest.json").read_text())
+    for f in manifest["features"]:
+        if f["name"] == "tension":
+            f["unit"] = "N"
+    manifest["features"] = [f for f in manifest["features"] if f["name"] != "camera_com_y"]
+    (copy / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(FeatureMismatchError) as e:
+        check_features(load(folder), load_data(copy))
+    assert "camera_com_y" in str(e.value) and "tension unit 'counts' here 'N'" in str(e.value)
+    assert main(["analyze", "evaluate", str(folder), "--dataset", str(copy)]) == 2
+    out = capsys.readouterr().out
+    assert "does not match dataset" in out and "Traceback" not in out
+
+
+def test_train_and_evaluate_commands_write_reports(tmp_path, dataset_dir, capsys):
+    model = tmp_path / "model"
+    args = ["analyze", "train", "--dataset", str(dataset_dir), "--sensors", "tension+imu"]
+    args += ["--out", str(model), "--trees", "8", "--stride", "4", "--jobs", "1"]
+    assert main(args) == 0
+    assert {"model.skops", "model.json", "report.md", "confusion-val.png"} <= {
+        p.name for p in model.iterdir()
+    }
+    assert main(["analyze", "evaluate", str(model), "--dataset", str(dataset_dir)]) == 0
+    out = capsys.readouterr().out
+    assert "test: F1 no_slip" in out
+    report_dir = model / f"evaluate-{dataset_dir.name}-test"
+    report = (report_dir / "report.md").read_text()
+    for row in ("**No Slip**", "**Missed Slips**", "**Unsustained Successful Pick**"):
+        assert row in report
+    pngs = sorted(report_dir.glob("*.png"))
+    assert any(p.name.startswith("timeline-test-") for p in pngs)
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["train", "--sensors", "imu+sonar", "--out", "{tmp}/m"], "known sensors: imu, ir"),
+        (["ablation", "--split", "plant", "--model", "rf", "--out", "{tmp}/a"], "no 'plant' split"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, dataset_dir, capsys, args, message):
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    assert main(["analyze", *args, "--dataset", str(dataset_dir)]) == 2
+    out = capsys.readouterr().out
+    assert message in out and len(out.strip().splitlines()) == 1
+
+
+def test_same_seed_same_model_and_same_report(tmp_path, data):
+    a = fit(data, "imu+tactile", "rf", FAST, jobs=2, validate=False)
+    b = fit(data, "imu+tactile", "rf", FAST, jobs=1, validate=False)
+    X, g = data.take("val", a.inputs), data.split("val").groups
+    assert np.array_equal(a.predict(X, g), b.predict(X, g))
+    reports = []
+    for run, jobs in (("one", 1), ("two", 2)):
+        sets = tuple(sensor_set(s) for s in ("imu+ir", "imu+tension"))
+        result = combos(data, {"rf": FAST}, sets, jobs=jobs)
+        text = write_combos_report(result, data, tmp_path / run, n_trials=2).read_text()
+        reports.append(text.split(TIMING)[0])
+        assert "| **Missed Slips** |" in text and "**Baseline IMU/IR**" in text
+    assert reports[0] == reports[1]
+
+
+def test_ablation_by_folds_scores_every_sensor(data):
+    sets = (sensor_set("tension"), sensor_set("camera_com"))
+    result = ablation(data, {"rf": FAST}, sets, folds=2, seed=0, jobs=1)
+    assert result["sensors"] == ["tension", "camera_com"]
+    f1 = result["results"]["tension"]["rf"]["per_class"]["failed_grasp"]
+    assert 0 <= f1["f1"] <= 1 and "f1_std" in f1
+
+
+def test_a_missing_split_is_named(data):
+    with pytest.raises(AnalysisError, match="no 'plant' split"):
+        data.split("plant")
+    with pytest.raises(datasets.DatasetError):
+        load_data(data.info["path"] + "-missing")
+
+
+def test_lstm_trains_saves_and_repeats(tmp_path, data):
+    pytest.importorskip("torch", reason="the LSTM needs the lstm extra: pip install -e '.[lstm]'")
+    config = LSTMConfig(hidden=8, epochs=2, subsample=6, batch=128, seed=4, device="cpu")
+    a = fit(data, "imu+tension", "lstm", config, jobs=1)
+    b = fit(data, "imu+tension", "lstm", config, jobs=1, validate=False)
+    assert all(np.array_equal(a.estimator[k].numpy(), b.estimator[k].numpy()) for k in a.estimator)
+    assert len(a.meta["training"]["history"]) == 2
+    assert "val_loss" in a.meta["training"]["history"][0]
+    loaded = load(save(a, tmp_path / "lstm"))
+    X, g = data.take("test", loaded.inputs), data.split("test").groups
+    assert np.array_equal(loaded.predict(X, g), a.predict(X, g))
+    assert loaded.config.filter == 15 and (tmp_path / "lstm" / "model.pt").exists()
+
+
+@pytest.fixture(scope="module")
+def plant_dataset_dir(tmp_path_factory):
+    """Built by session: the shared sessions to train on, two more for test and plant."""
+    base = tmp_path_factory.getbasetemp()
+    extra = {}
+    for split, seed in (("test", 12), ("plant", 13)):
+        path = record_session(tmp_path_factory.mktemp(split), "pick", 2, seed).session.path
+        label_session(path)
+        extra[split] = [path]
+    out = tmp_path_factory.mktemp("plant") / "ds-plant"
+    by_session = {"train": [session(base, "slip"), session(base, "pick")], **extra}
+    build_dataset(out, by_session=by_session, config=BuildConfig(workers=1))
+    return out
+
+
+def test_combos_use_the_datasets_own_plant_split(tmp_path, plant_dataset_dir, dataset_dir, capsys):
+    data = load_data(plant_dataset_dir)
+    assert set(data.splits) == {"train", "test", "plant"}  # val is empty: absent
+    out = tmp_path / "combos"
+    args = ["analyze", "combos", "--dataset", str(plant_dataset_dir), "--sensors", "imu+ir"]
+    args += ["--model", "rf", "--trees", "4", "--jobs", "1", "--trials", "1", "--out", str(out)]
+    assert main(args) == 0
+    report = (out / "report.md").read_text()
+    o = json.loads((plant_dataset_dir / "manifest.json").read_text())["splits"]["plant"]
+    o = o["outcomes"]
+    plant = f"{o.get('failed_grasp', 0)} Failed Grasp/{o.get('successful_pick', 0)} Successful"
+    assert f"Real Plant Data: {plant} Pick" in report
+    assert "n/a" not in report.split("## Per-class F1")[0]
+    args += ["--plant", str(dataset_dir), "--overwrite"]
+    assert main(args) == 2
+    assert "has a plant split of its own" in capsys.readouterr().out
+
+
+def test_combos_command_with_a_plant_dataset(tmp_path, dataset_dir, capsys):
+    out = tmp_path / "combos"
+    args = ["analyze", "combos", "--dataset", str(dataset_dir), "--plant", str(dataset_dir)]
+    args += ["--sensors", "imu+tension", "--model", "rf", "--trees", "6", "--stride", "5"]
+    args += ["--jobs", "1", "--trials", "1", "--out", str(out)]
+    assert main(args) == 0
+    report = (out / "report.md").read_text()
+    assert "Real Plant Data: " in report and "none in this dataset" not in report
+    assert "| **Testing Data** | **Plant Data** |" in report
+    assert "n/a" not in report.split("## Per-class F1")[0]
+    assert (out / "results.json").exists() and list(out.glob("timeline-plant-*.png"))
