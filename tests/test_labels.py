@@ -194,3 +194,12 @@ def test_bad_label_commands_say_what_is_wrong_in_one_line(slip, capsys, args, me
     assert main(args) == 2
     out = capsys.readouterr().out.strip()
     assert message in out and len(out.splitlines()) == 1
+
+
+def test_a_crashed_trial_is_named_not_labelled(tmp_path, slip, capsys):
+    work = copy_session(slip, tmp_path)
+    (work / "trial-0005.mcap.partial").write_bytes(b"\x89MCAP0\r\n")
+    assert main(["label", str(work)]) == 0
+    out = capsys.readouterr().out
+    assert "trial 0005: crashed mid-trial (only a .partial), not labelled" in out
+    assert not label_path(work, 5).exists()

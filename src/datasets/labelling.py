@@ -8,7 +8,7 @@ from datasets.autolabel import AutoLabelConfig, propose
 from datasets.errors import LabelError
 from datasets.labels import REVIEWED, TrialLabels, file_sha256, now_iso, read_labels, write_labels
 from datasets.score import TrialScore, score_trial
-from datasets.sources import finished_trials
+from datasets.sources import finished_trials, trial_files_by_kind
 from datasets.trialdata import TRUTH, read_trial
 
 
@@ -40,8 +40,13 @@ def label_session(
     score: bool = False,
 ) -> list[LabelResult]:
     """Propose labels for each finished trial and write them; never over a person's."""
-    session_dir = Path(session_dir)
+    session_dir = open_session(session_dir).path
     results = []
+    for n, kinds in sorted(trial_files_by_kind(session_dir).items()):
+        if not kinds.get("final") and (trials is None or n in trials):
+            what = ".partial" if kinds.get("partial") else "recovered copy"
+            message = f"crashed mid-trial (only a {what}), not labelled"
+            results.append(LabelResult(n, "skipped", message=message))
     for n, path in trial_files(session_dir, trials):
         trial = read_trial(path, truth=score)
         if score and trial.truth_state is None:
@@ -60,7 +65,7 @@ def label_session(
         if score:
             result.score = score_trial(trial, proposed)
         results.append(result)
-    return results
+    return sorted(results, key=lambda r: r.trial)
 
 
 def review_trial(
