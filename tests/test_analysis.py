@@ -179,6 +179,7 @@ def test_train_and_evaluate_commands_write_reports(tmp_path, dataset_dir, capsys
     assert {"model.skops", "model.json", "report.md", "confusion-val.png"} <= {
         p.name for p in model.iterdir()
     }
+    assert list(model.glob("timeline-val-*.png"))
     assert main(["analyze", "evaluate", str(model), "--dataset", str(dataset_dir)]) == 0
     out = capsys.readouterr().out
     assert "test: F1 no_slip" in out
@@ -218,6 +219,18 @@ def test_same_seed_same_model_and_same_report(tmp_path, data):
         reports.append(text.split(TIMING)[0])
         assert "| **Missed Slips** |" in text and "**Baseline IMU/IR**" in text
     assert reports[0] == reports[1]
+
+
+def test_ablation_command_writes_the_papers_table(tmp_path, dataset_dir):
+    out = tmp_path / "ablation"
+    args = ["analyze", "ablation", "--dataset", str(dataset_dir), "--model", "rf"]
+    assert main([*args, "--trees", "4", "--jobs", "1", "--out", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert "| **IMU** | **IR** | **Tension** | **Tactile** |" in report
+    assert "| **COM** | **Regions** | **Pixel** | **PCA** |" in report
+    assert report.count("| **Successful Pick** |") == 2
+    assert {"ablation-rf.png", "confusion-rf.png"} <= {p.name for p in out.glob("*.png")}
+    assert list(out.glob("timeline-rf-*.png"))
 
 
 def test_ablation_by_folds_scores_every_sensor(data):

@@ -95,6 +95,10 @@ def test_pick_predicted_just_before_separation_is_connected():
     assert counts("N20 P20", "N19 P21") == only()
 
 
+def test_pick_called_early_that_runs_into_the_separation_is_false_not_missed():
+    assert counts("N30 P20", "N10 P40") == only(false_successful_pick=1)
+
+
 def test_false_successful_pick_while_attached():
     assert counts("N30 P20", "N10 P4 N16 P20") == only(false_successful_pick=1)
 
@@ -123,6 +127,11 @@ def test_false_failed_grasp_on_a_pick():
 
 def test_false_failed_grasp_before_the_failure():
     assert counts("N30 F20", "N10 F3 N17 F20") == only(false_failed_grasp=1)
+
+
+def test_failure_called_early_that_runs_into_the_failure_is_false_not_missed():
+    assert counts("N30 F20", "N10 F40") == only(false_failed_grasp=1)
+    assert counts("N30 F20", "N29 F21") == only()  # within T of the failure: on time
 
 
 def test_unsustained_successful_pick():

@@ -34,7 +34,7 @@ def ablation(
                 tasks += [Task(s.key, kind, config, ("val",), fold) for fold in range(folds)]
             else:
                 data.split(split)
-                tasks.append(Task(s.key, kind, config, (split,)))
+                tasks.append(Task(s.key, kind, config, (split,), keep_predictions=True))
     pool = tuple(p for p in ("train", "val") if p in data.splits)
 
     def data_of(task: Task) -> Data:
@@ -42,13 +42,19 @@ def ablation(
 
     runs = run_tasks(tasks, data_of, jobs, None, log)
     results: dict = {}
+    predictions: dict = {}
     for s in present:
-        results[s.key] = {}
+        results[s.key], predictions[s.key] = {}, {}
         for kind in configs:
             mine = [r for r in runs if r["sensors"] == s.key and r["kind"] == kind]
             scored = [r["splits"]["val" if folds > 1 else split]["metrics"] for r in mine]
             results[s.key][kind] = _mean(scored, data.classes)
+            results[s.key][kind]["confusion"] = np.sum(
+                [m["confusion"] for m in scored], axis=0
+            ).tolist()
             results[s.key][kind]["fit_seconds"] = sum(r["fit_seconds"] for r in mine)
+            if folds <= 1:
+                predictions[s.key][kind] = mine[0]["predictions"][split]
     return {
         "split": "cross-validation" if folds > 1 else split,
         "folds": folds,
@@ -59,6 +65,7 @@ def ablation(
         "classes": data.classes,
         "dataset": data.info,
         "results": results,
+        "predictions": predictions,
         "timing": {"seconds": round(time.perf_counter() - start, 2), "jobs": jobs},
     }
 

@@ -27,14 +27,16 @@ The counts (each is a number of occurrences, summed over trials):
    interval of its trial (a slip predicted disconnected from every labelled slip).
 3. **missed successful pick** — per trial with a separation: no successful-pick
    episode overlaps `[s - T, n)` (no pick prediction follows the separation).
-4. **false successful pick** — per successful-pick episode that starts in the attached
-   phase more than T before its end (`start < e - T`) and does not overlap
-   `[s - T, n)` (none in a trial without a separation): a pick called while the fruit is
-   still attached. A pick predicted after a failure is not one: that is (5).
+4. **false successful pick** — per successful-pick episode that starts while the fruit
+   is still attached, more than T before the grasp ends (`start < e - T`): a pick called
+   early, whether it stays a pulse or runs on into the real separation (in which case
+   the pick is not also missed). A pick first predicted after a failure is not one: a
+   failure read as a pick is (5).
 5. **missed failed grasp** — per trial with a failure: no failed-grasp episode overlaps
    `[f - T, n)` (the failure never recognised; typically called a pick instead).
-6. **false failed grasp** — per failed-grasp episode that does not overlap `[f - T, n)`
-   (none in a trial without a failure): a pick, or a still-held fruit, called a failure.
+6. **false failed grasp** — per failed-grasp episode that starts more than T before the
+   failure (`start < f - T`), or any in a trial without a failure: a held fruit, or a
+   pick, called a failure.
 7. **unsustained successful pick** — per trial with a separation whose pick was not
    missed: after the start `p` of its first successful-pick episode overlapping
    `[s - T, n)`, the prediction leaves `successful_pick` for R or more consecutive
@@ -171,13 +173,13 @@ def trial_events(
     if s is not None and not connected:
         count("missed_successful_pick", s)
     for ep in pick_eps:
-        if ep not in connected and ep[0] < e - T:
+        if ep[0] < e - T:
             count("false_successful_pick", ep[0])
 
     if f is not None and not any(_overlaps(ep, f - T, n) for ep in fail_eps):
         count("missed_failed_grasp", f)
     for ep in fail_eps:
-        if f is None or not _overlaps(ep, f - T, n):
+        if f is None or ep[0] < f - T:
             count("false_failed_grasp", ep[0])
 
     if connected:

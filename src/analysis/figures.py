@@ -36,12 +36,18 @@ def _figure(size) -> Figure:
     return fig
 
 
-def confusion_png(cms: list[tuple[str, list[list[int]]]], classes: list[str], path: Path) -> Path:
-    """One panel per (title, confusion matrix): row-normalised colour, counts and % written."""
-    fig = _figure((4.6 * len(cms), 4.2))
-    axes = np.atleast_1d(fig.subplots(1, len(cms)))
+def confusion_png(
+    cms: list[tuple[str, list[list[int]]]], classes: list[str], path: Path, cols: int = 4
+) -> Path:
+    """One panel per (title, confusion matrix), `cols` a row: row-normalised colour, counts."""
+    ncols = min(cols, len(cms))
+    nrows = -(-len(cms) // ncols)
+    fig = _figure((4.6 * ncols, 4.2 * nrows))
+    axes = np.atleast_1d(fig.subplots(nrows, ncols)).ravel()
+    for ax in axes[len(cms) :]:
+        ax.set_axis_off()
     labels = [NAMES.get(c, c) for c in classes]
-    for ax, (title, cm) in zip(axes, cms, strict=True):
+    for ax, (title, cm) in zip(axes, cms, strict=False):
         cm = np.asarray(cm, dtype=float)
         rows = cm.sum(axis=1, keepdims=True)
         frac = np.divide(cm, rows, out=np.zeros_like(cm), where=rows > 0)
@@ -68,7 +74,7 @@ def timeline_png(panels: list[dict], classes: list[str], path: Path, title: str 
     another. Separation (first labelled pick) is a dashed green line, failure a dashed
     purple one; each counted event is a triangle at the top, named in the legend.
     """
-    fig = _figure((11, 2.3 * len(panels) + 0.6))
+    fig = _figure((11, (2.3 if len(panels) <= 3 else 1.5) * len(panels) + 0.8))
     axes = np.atleast_1d(fig.subplots(len(panels), 1, sharex=True))
     event_styles = dict(zip(EVENT_LABELS, "v^<>sDo", strict=True))
     seen_events = set()

@@ -18,7 +18,8 @@ class GraspModel:
     """What `rig analyze train` makes and `persist` saves.
 
     `periodic` and `other` are the dataset columns it reads, in order; `estimator` is a
-    fitted `RandomForestClassifier` (rf) or a PyTorch `state_dict` (lstm).
+    fitted `RandomForestClassifier` (rf) or a PyTorch `state_dict` (lstm). `validation`
+    holds the validation split's `Evaluation` right after training (never saved).
     """
 
     kind: str
@@ -30,6 +31,7 @@ class GraspModel:
     classes: list[str]
     estimator: object
     meta: dict = field(default_factory=dict)
+    validation: object = field(default=None, repr=False, compare=False)
 
     @property
     def inputs(self) -> list[str]:

@@ -102,8 +102,8 @@ def timelines(
     return out
 
 
-def write_model_report(model, folder: Path) -> Path:
-    """The training report: settings, validation scores and events, training figures."""
+def write_model_report(model, folder: Path, n_trials: int = 4) -> Path:
+    """The training report: settings, validation scores, events and figures, the loss."""
     folder = Path(folder)
     m = model.meta
     tr = m["training"]
@@ -133,6 +133,10 @@ def write_model_report(model, folder: Path) -> Path:
             folder / "confusion-val.png",
         )
         lines += ["![confusion matrix, validation](confusion-val.png)", ""]
+    if model.validation is not None:
+        named = [(MODEL_NAMES[model.kind], model.validation)]
+        pngs = timelines(folder, named, model.classes, n_trials, "timeline-val")
+        lines += ["## Validation trials", "", *[f"![{p}]({p})" for p in pngs], ""]
     if tr.get("history"):
         figures.loss_png(tr["history"], folder / "loss.png")
         lines += ["## Training loss", "", "![loss per epoch](loss.png)", ""]
@@ -189,7 +193,13 @@ def write_evaluation_report(
     return folder / "report.md"
 
 
-def write_ablation_report(result: dict, folder: Path) -> Path:
+def write_ablation_report(result: dict, folder: Path, data=None, n_trials: int = 2) -> Path:
+    """`rig analyze ablation`: the paper's F1 table, F1 and confusion figures, timelines.
+
+    Timelines (one panel per sensor) need `data` and a single scored split (no folds).
+    """
+    from analysis.train import evaluation_from
+
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     models = " (".join(MODEL_NAMES[k] for k in result["models"]) + (
@@ -226,6 +236,25 @@ def write_ablation_report(result: dict, folder: Path) -> Path:
             f"{MODEL_NAMES[kind]}: F1 per sensor",
         )
         lines += [f"![{MODEL_NAMES[kind]} F1 per sensor]({file})", ""]
+        cms = [
+            (ABLATION_LABELS.get(s, s), result["results"][s][kind]["confusion"])
+            for s in result["sensors"]
+        ]
+        file = f"confusion-{kind}.png"
+        figures.confusion_png(cms, result["classes"], folder / file, cols=4)
+        lines += [f"![{MODEL_NAMES[kind]} confusion matrices per sensor]({file})", ""]
+        preds = result.get("predictions", {})
+        if data is not None and result["folds"] <= 1 and preds:
+            split = result["split"]
+            named = [
+                (
+                    f"{MODEL_NAMES[kind]}, {ABLATION_LABELS.get(s, s)}",
+                    evaluation_from(data, split, preds[s][kind]),
+                )
+                for s in result["sensors"]
+            ]
+            pngs = timelines(folder, named, result["classes"], n_trials, f"timeline-{kind}")
+            lines += [*[f"![{p}]({p})" for p in pngs], ""]
     lines += [
         "Settings: "
         + "; ".join(

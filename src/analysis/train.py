@@ -92,7 +92,8 @@ def fit(
     }
     log(f"fitted {kind} on {sensors.key}: {rows} rows in {fit_s:.1f} s")
     if validate and "val" in data.splits:
-        model.meta["training"]["val"] = evaluate(model, data, "val", jobs).summary()
+        model.validation = evaluate(model, data, "val", jobs)
+        model.meta["training"]["val"] = model.validation.summary()
     return model
 
 

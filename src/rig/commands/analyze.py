@@ -135,7 +135,7 @@ def _ablation(args, console: Console) -> int:
         jobs=args.jobs,
         log=_log(console),
     )
-    report = write_ablation_report(result, out)
+    report = write_ablation_report(result, out, data)
     console.print(
         f"ablation of {len(result['sensors'])} sensors in {result['timing']['seconds']} s"
     )
