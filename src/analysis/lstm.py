@@ -5,7 +5,6 @@ built, trained or loaded. It trains on the CPU unless `device` names a GPU or is
 and one is present. Seeded: the same seed, data and device give the same weights.
 """
 
-import os
 import time
 from dataclasses import asdict, dataclass
 
@@ -178,8 +177,3 @@ def predict_lstm(
     net.load_state_dict(state)
     net.to(device)
     return _logits(torch, net, X, groups, config, device).argmax(dim=1).numpy().astype(np.int64)
-
-
-def cpu_threads(jobs: int) -> int:
-    """Torch threads per worker when `jobs` workers share this machine's cores."""
-    return max(1, (os.cpu_count() or 1) // max(1, jobs))

@@ -1,5 +1,6 @@
 """Train a model on a dataset's training split; predict and score any split."""
 
+import os
 import platform
 import time
 from dataclasses import dataclass
@@ -11,7 +12,7 @@ from analysis.data import Data, digest
 from analysis.errors import AnalysisError
 from analysis.events import EventConfig, count_events
 from analysis.forest import ForestConfig, fit_forest
-from analysis.lstm import LSTMConfig, cpu_threads, fit_lstm
+from analysis.lstm import LSTMConfig, fit_lstm
 from analysis.metrics import classification
 from analysis.model import KINDS, GraspModel
 from analysis.scaling import MinMax
@@ -36,7 +37,11 @@ def fit(
     validate: bool = True,
     log=lambda line: None,
 ) -> GraspModel:
-    """Fit one model on `data`'s training split; score it on `val` when there is one."""
+    """Fit one model on `data`'s training split; score it on `val` when there is one.
+
+    `jobs` is how many cores the fit may use (-1: all): the forest's n_jobs, the LSTM's
+    torch threads.
+    """
     sensors = sensor_set(sensors)
     cfg = config or default_config(kind)
     if isinstance(cfg, ForestConfig) != (kind == "rf"):
@@ -57,8 +62,9 @@ def fit(
         if validate and "val" in data.splits:
             v = data.split("val")
             val = (scaler.apply(data.take("val", inputs)), v.y, v.groups)
+        threads = (os.cpu_count() or 1) if jobs < 0 else max(1, jobs)
         estimator, history = fit_lstm(
-            Xn, train.y, train.groups, len(data.classes), cfg, val, cpu_threads(jobs), log
+            Xn, train.y, train.groups, len(data.classes), cfg, val, threads, log
         )
         model_features = inputs
     fit_s = time.perf_counter() - start

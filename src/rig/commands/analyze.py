@@ -12,6 +12,8 @@ ACTIONS = ("train", "evaluate", "ablation", "combos")
 
 def analyze_command(args, console: Console) -> int:
     handler = {"train": _train, "evaluate": _evaluate, "ablation": _ablation, "combos": _combos}
+    if args.jobs == 0:
+        raise ConfigError("--jobs is a number of processes (-1: every core), not 0")
     return handler[args.action](args, console)
 
 
