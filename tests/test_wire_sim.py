@@ -142,41 +142,14 @@ def test_calibrate_imu_writes_the_rig_files_calibration_and_keeps_the_old_file(t
     rig_file = tmp_path / "rig.toml"
     original = (Path(__file__).parents[1] / "src/rig/rigs/sim.toml").read_text()
     rig_file.write_text(original)
-    assert (
-        main(
-            [
-                "calibrate",
-                "imu",
-                "--rig",
-                str(rig_file),
-                "--wire-sim",
-                "--seconds",
-                "0.5",
-                "--write",
-            ]
-        )
-        == 0
-    )
+    calibrate = ["calibrate", "imu", "--rig", str(rig_file), "--wire-sim", "--seconds", "0.5"]
+    assert main([*calibrate, "--write"]) == 0
     config, _ = load_rig(rig_file)
     gyro = config.calibration.imu.gyro_bias_counts
     assert any(abs(v) > 1 for row in gyro for v in row)  # the simulated biases were found
     backups = list(tmp_path.glob("rig.toml.*.bak"))
     assert len(backups) == 1 and backups[0].read_text() == original
-    assert (
-        main(
-            [
-                "calibrate",
-                "imu",
-                "--rig",
-                str(rig_file),
-                "--wire-sim",
-                "--seconds",
-                "0.5",
-                "--write",
-            ]
-        )
-        == 0
-    )  # a second calibration replaces the section
+    assert main([*calibrate, "--write"]) == 0  # a second calibration replaces the section
     assert rig_file.read_text().count("[calibration.imu]") == 1
     assert len(list(tmp_path.glob("rig.toml.*.bak"))) == 2  # and keeps both earlier files
 
