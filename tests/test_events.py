@@ -71,19 +71,23 @@ def test_two_slip_intervals_one_missed():
     assert counts(labels, "N10 S4 N24 F10") == only(missed_slip=1)
 
 
-def test_slip_at_the_very_end_detected_by_a_cut_short_episode():
-    # the trial ends while slipping; the one-sample slip prediction reaches the last
-    # sample, so it counts although it is shorter than D
+def test_slip_at_the_very_end_detected_by_its_last_sample():
+    # the trial ends while slipping; one predicted slip sample detects it
     assert counts("N30 S3", "N32 S1") == only()
+
+
+def test_a_one_sample_slip_detected_by_a_two_sample_prediction():
+    # any predicted sample detects (the minimum duration is for false events only)
+    assert counts("N20 S1 P20", "N19 S2 P20") == only()
 
 
 def test_slip_at_the_very_end_missed():
     assert counts("N30 S3", "N33") == only(missed_slip=1)
 
 
-def test_false_slip_in_the_last_sample_counts():
-    # cut short by the end of the recording: kept whatever its length
-    assert counts("N20 F10", "N20 F9 S1") == only(false_slip=1)
+def test_false_slip_at_the_very_end_needs_the_minimum_duration():
+    assert counts("N20 F10", "N20 F9 S1") == only()
+    assert counts("N20 F10", "N20 F8 S2") == only(false_slip=1)
 
 
 def test_missed_successful_pick():
@@ -191,8 +195,8 @@ def test_count_events_sums_trials_and_says_out_of_what():
 
 def test_episodes_join_gaps_and_drop_short_runs():
     mask = seq("N2 S1 N1 S1 N5 S1 N5 S3") == 1
-    assert episodes(mask, gap=3, min_len=2) == [(2, 5), (16, 19)]
-    assert episodes(mask, gap=3, min_len=4) == [(16, 19)]  # reaches the end: kept
+    assert episodes(mask, gap=3) == [(2, 5), (10, 11), (16, 19)]
+    assert episodes(mask, gap=3, min_len=3) == [(2, 5), (16, 19)]
 
 
 def test_labels_and_predictions_of_different_length_are_refused():

@@ -14,29 +14,31 @@ What is labelled (from `y_true`):
 - the *attached phase* `[0, e)`: `e` is `s` or `f`, or the trial's length `n` if neither.
 
 What is predicted: an *episode* of class c is a maximal run of samples predicted c,
-after joining runs separated by fewer than G samples of other classes, kept if it lasts
-at least D samples or reaches the trial's last sample (the recording, not the
-classifier, cut it short). Two ranges *overlap* when they share a sample.
+after joining runs separated by fewer than G samples of other classes. As the paper
+puts it, a state is *missed* when not one of its samples is predicted, so any episode
+detects (even one sample long); a *false* detection must be an episode lasting at least
+D samples, so that a blip of one or two samples is not an event. Two ranges *overlap*
+when they share a sample.
 
 The counts (each is a number of occurrences, summed over trials):
 
 1. **missed slip** — per slip interval `[a, b)`: no slip episode overlaps
    `[a - T, b + T)`. T allows for the causal windows' delay and the subjective edges
    of a slip label.
-2. **false slip** — per slip episode that overlaps no `[a - T, b + T)` of any slip
-   interval of its trial (a slip predicted disconnected from every labelled slip).
+2. **false slip** — per slip episode of at least D samples that overlaps no
+   `[a - T, b + T)` of its trial (a slip predicted disconnected from every labelled slip).
 3. **missed successful pick** — per trial with a separation: no successful-pick
    episode overlaps `[s - T, n)` (no pick prediction follows the separation).
-4. **false successful pick** — per successful-pick episode that starts while the fruit
-   is still attached, more than T before the grasp ends (`start < e - T`): a pick called
-   early, whether it stays a pulse or runs on into the real separation (in which case
-   the pick is not also missed). A pick first predicted after a failure is not one: a
-   failure read as a pick is (5).
+4. **false successful pick** — per successful-pick episode of at least D samples that
+   starts while the fruit is still attached, more than T before the grasp ends
+   (`start < e - T`): a pick called early, whether it stays a pulse or runs on into the
+   real separation (in which case the pick is not also missed). A pick first predicted
+   after a failure is not one: a failure read as a pick is (5).
 5. **missed failed grasp** — per trial with a failure: no failed-grasp episode overlaps
    `[f - T, n)` (the failure never recognised; typically called a pick instead).
-6. **false failed grasp** — per failed-grasp episode that starts more than T before the
-   failure (`start < f - T`), or any in a trial without a failure: a held fruit, or a
-   pick, called a failure.
+6. **false failed grasp** — per failed-grasp episode of at least D samples that starts
+   more than T before the failure (`start < f - T`), or any in a trial without a
+   failure: a held fruit, or a pick, called a failure.
 7. **unsustained successful pick** — per trial with a separation whose pick was not
    missed: after the start `p` of its first successful-pick episode overlapping
    `[s - T, n)`, the prediction leaves `successful_pick` for R or more consecutive
@@ -106,16 +108,15 @@ def runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
-def episodes(mask: np.ndarray, gap: int, min_len: int) -> list[tuple[int, int]]:
-    """Runs of True joined over gaps shorter than `gap`, kept if `min_len` long or at the end."""
+def episodes(mask: np.ndarray, gap: int, min_len: int = 1) -> list[tuple[int, int]]:
+    """Runs of True joined over gaps shorter than `gap`, kept if at least `min_len` long."""
     merged: list[tuple[int, int]] = []
     for a, b in runs(mask):
         if merged and a - merged[-1][1] < gap:
             merged[-1] = (merged[-1][0], b)
         else:
             merged.append((a, b))
-    n = len(mask)
-    return [(a, b) for a, b in merged if b - a >= min_len or b == n]
+    return [(a, b) for a, b in merged if b - a >= min_len]
 
 
 def _overlaps(ep: tuple[int, int], a: int, b: int) -> bool:
@@ -158,27 +159,30 @@ def trial_events(
     e = s if s is not None else f if f is not None else n
     outcome = "successful_pick" if s is not None else "failed_grasp" if f is not None else "held"
     intervals = [(max(0, a - T), min(n, b + T)) for a, b in runs(y_true == slip)]
-    slip_eps = episodes(y_pred == slip, G, D)
-    pick_eps = episodes(y_pred == picked, G, D)
-    fail_eps = episodes(y_pred == failed, G, D)
+    slip_eps = episodes(y_pred == slip, G)
+    pick_eps = episodes(y_pred == picked, G)
+    fail_eps = episodes(y_pred == failed, G)
+
+    def lasting(eps):
+        return [ep for ep in eps if ep[1] - ep[0] >= D]
 
     for (a, b), raw in zip(intervals, runs(y_true == slip), strict=True):
         if not any(_overlaps(ep, a, b) for ep in slip_eps):
             count("missed_slip", raw[0])
-    for ep in slip_eps:
+    for ep in lasting(slip_eps):
         if not any(_overlaps(ep, a, b) for a, b in intervals):
             count("false_slip", ep[0])
 
     connected = [ep for ep in pick_eps if s is not None and _overlaps(ep, s - T, n)]
     if s is not None and not connected:
         count("missed_successful_pick", s)
-    for ep in pick_eps:
+    for ep in lasting(pick_eps):
         if ep[0] < e - T:
             count("false_successful_pick", ep[0])
 
     if f is not None and not any(_overlaps(ep, f - T, n) for ep in fail_eps):
         count("missed_failed_grasp", f)
-    for ep in fail_eps:
+    for ep in lasting(fail_eps):
         if f is None or ep[0] < f - T:
             count("false_failed_grasp", ep[0])
 
