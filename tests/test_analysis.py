@@ -306,3 +306,13 @@ def test_combos_command_with_a_plant_dataset(tmp_path, dataset_dir, capsys):
     assert "| **Testing Data** | **Plant Data** |" in report
     assert "n/a" not in report.split("## Per-class F1")[0]
     assert (out / "results.json").exists() and list(out.glob("timeline-plant-*.png"))
+
+
+def test_lstm_without_torch_names_the_extra(tmp_path, dataset_dir, capsys, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "torch", None)  # as if not installed
+    args = ["analyze", "train", "--dataset", str(dataset_dir), "--sensors", "imu"]
+    assert main([*args, "--model", "lstm", "--out", str(tmp_path / "m")]) == 2
+    out = capsys.readouterr().out
+    assert "pip install -e '.[lstm]'" in out and len(out.strip().splitlines()) == 1

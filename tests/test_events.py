@@ -125,6 +125,11 @@ def test_missed_failed_grasp_called_a_pick():
     assert counts("N20 F20", "N20 P20") == only(missed_failed_grasp=1)
 
 
+def test_failure_called_then_read_as_a_pick_is_missed():
+    assert counts("N20 F20", "N20 F5 P15") == only(missed_failed_grasp=1)
+    assert counts("N20 F20", "N20 F5 P3 F12") == only()  # shorter than R: a flicker
+
+
 def test_false_failed_grasp_on_a_pick():
     assert counts("N20 P20", "N20 F20") == only(false_failed_grasp=1, missed_successful_pick=1)
 

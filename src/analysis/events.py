@@ -35,7 +35,9 @@ The counts (each is a number of occurrences, summed over trials):
    real separation (in which case the pick is not also missed). A pick first predicted
    after a failure is not one: a failure read as a pick is (5).
 5. **missed failed grasp** — per trial with a failure: no failed-grasp episode overlaps
-   `[f - T, n)` (the failure never recognised; typically called a pick instead).
+   `[f - T, n)` (the failure never recognised), or after the failure the prediction is
+   `successful_pick` for R or more consecutive samples (the failure read as a pick, the
+   paper's case, even where it was called a failure first).
 6. **false failed grasp** — per failed-grasp episode of at least D samples that starts
    more than T before the failure (`start < f - T`), or any in a trial without a
    failure: a held fruit, or a pick, called a failure.
@@ -180,8 +182,12 @@ def trial_events(
         if ep[0] < e - T:
             count("false_successful_pick", ep[0])
 
-    if f is not None and not any(_overlaps(ep, f - T, n) for ep in fail_eps):
-        count("missed_failed_grasp", f)
+    if f is not None:
+        as_pick = [r for r in runs(y_pred[f:] == picked) if r[1] - r[0] >= R]
+        if not any(_overlaps(ep, f - T, n) for ep in fail_eps):
+            count("missed_failed_grasp", f)
+        elif as_pick:
+            count("missed_failed_grasp", f + as_pick[0][0])
     for ep in lasting(fail_eps):
         if f is None or ep[0] < f - T:
             count("false_failed_grasp", ep[0])

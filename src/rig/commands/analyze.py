@@ -4,17 +4,26 @@ import time
 from pathlib import Path
 
 from rich.console import Console
+from rich.markup import escape
 
-from rig.errors import ConfigError
+from rig.errors import ConfigError, RigError
+
+EXIT_USAGE = 2
 
 ACTIONS = ("train", "evaluate", "ablation", "combos")
 
 
 def analyze_command(args, console: Console) -> int:
     handler = {"train": _train, "evaluate": _evaluate, "ablation": _ablation, "combos": _combos}
-    if args.jobs == 0:
-        raise ConfigError("--jobs is a number of processes (-1: every core), not 0")
-    return handler[args.action](args, console)
+    try:
+        if args.jobs == 0:
+            raise ConfigError("--jobs is a number of processes (-1: every core), not 0")
+        return handler[args.action](args, console)
+    except RigError as e:
+        # printed here, escaped: messages name `.[lstm]` and `[camera]`, which rich
+        # markup would otherwise swallow
+        console.print(f"[bold red]error:[/] {escape(str(e))}", soft_wrap=True)
+        return EXIT_USAGE
 
 
 def _log(console: Console):
