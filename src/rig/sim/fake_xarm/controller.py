@@ -138,9 +138,7 @@ class FakeController:
         while self.line is not None and self.line.t_end <= now:
             line, move = self.line, self.current
             self.rest, self.line, self.current = line.pose(line.t_end), None, None
-            if line.halted:
-                self.halted_at = line.t_end
-            elif move is not None:
+            if not line.halted and move is not None:
                 us = int(line.t_end * 1e6)
                 self._outbox += [(s, wire.feedback(t, p, r, 0, us)) for s, t, p, r in move.feedback]
             if self.queue and self.state == 1:
@@ -156,7 +154,9 @@ class FakeController:
         the outputs drop (a mode change or a disable halts without that).
         """
         if self.line is not None:
-            self.line.halt(now, STOP_DECEL_MM_S2)
+            # known now, not only once a later advance() passes it: a reader asking a few
+            # ms into the ramp-down must not see "never stopped"
+            self.halted_at = self.line.halt(now, STOP_DECEL_MM_S2)
         self.queue.clear()
         self.current = None
         self.state = 4

@@ -161,7 +161,8 @@ class FakeXArm:
     cmdnum = property(lambda self: self._read("cmdnum"))
     enabled = property(lambda self: self._read("enabled"))
     halted_at = property(
-        lambda self: self._read("halted_at"), doc="time.monotonic() at rest after a stop"
+        lambda self: self._read("halted_at"),
+        doc="time.monotonic() when the TCP comes to rest after the latest stop (known at once)",
     )
     collision_sensitivity = property(lambda self: self._read("collision_sensitivity"))
     tcp_load = property(lambda self: self._read("tcp_load"))
