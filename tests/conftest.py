@@ -1,5 +1,9 @@
 """Shared fixtures: simulated sessions recorded once per test session, in a temp folder."""
 
+import contextlib
+import io
+import logging
+import sys
 from pathlib import Path
 
 import pytest
@@ -34,3 +38,19 @@ def pick_session(tmp_path_factory):
 def wide_terminal(monkeypatch):
     """rich wraps at the terminal width; tests read whole lines."""
     monkeypatch.setenv("COLUMNS", "200")
+
+
+def pytest_configure(config):
+    """Point the xArm SDK's log handlers at the process's own stdout.
+
+    The SDK makes its handlers at import with whatever `sys.stdout` is then: under pytest,
+    one test's capture, closed by the time the SDK's report thread logs its exit in a
+    later test or after the summary ("--- Logging error ---"). fd-level capture still
+    collects what goes to the real stdout.
+    """
+    with contextlib.redirect_stdout(io.StringIO()):  # its import prints the SDK version
+        from xarm.core.utils import log
+
+    for handler in (*log.Logger.logger.handlers, *logging.getLogger("origin.print").handlers):
+        if isinstance(handler, logging.StreamHandler):
+            handler.setStream(sys.__stdout__)
