@@ -1,7 +1,7 @@
 """The sensor board's host side: clock-fit accuracy, and frames lost over a real-time stream.
 
 (a) Clock fit. `--fit-seconds` (default 300) of 150 Hz frames through a 3000 ppm
-    `micros()`, 4.096 ms USB bursts and host spikes (`rig.sim.usb_link.synthetic_pairs`:
+    `micros()`, 4.096 ms USB bursts and host spikes (`rig.sim.wire.usb_link.synthetic_pairs`:
     2 % of flushes late by an exponential 3 ms, 0.2 % by 10–40 ms), for `--seeds` seeds.
     Each frame's time is estimated online, as the driver does it, by the lower-envelope
     fit (`rig.board.ClockFit`) and by the baseline: a plain least-squares line of t_rx
@@ -37,8 +37,8 @@ import numpy as np
 from rig.board import ArduinoBoard, ClockFit
 from rig.board.clockfit import REFIT_US, WINDOW_US
 from rig.clock import MonotonicClock
-from rig.sim.pty_board import PtyBoard
-from rig.sim.usb_link import synthetic_pairs
+from rig.sim.wire.pty_board import PtyBoard
+from rig.sim.wire.usb_link import synthetic_pairs
 
 RESULTS = Path(__file__).resolve().parent / "results"
 WARMUP_S = 10.0

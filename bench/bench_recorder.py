@@ -56,11 +56,11 @@ from acquisition import TrialRecorder
 from acquisition.channels import ChannelSpec, events_channel, image_channel, json_channel
 from acquisition.recorder import LIBRARY
 from rig.samples import ArmState, BoardReading, CameraFrame, Event, ForceReading, Sample, SimTruth
-from rig.sim.arm import SimArm
-from rig.sim.board import SimSensorBoard
-from rig.sim.camera import SimCamera
-from rig.sim.loadcell import SimLoadCell
-from rig.sim.truth import SimTruthStream
+from rig.sim.twins.arm import SimArm
+from rig.sim.twins.board import SimSensorBoard
+from rig.sim.twins.camera import SimCamera
+from rig.sim.twins.loadcell import SimLoadCell
+from rig.sim.twins.truth import SimTruthStream
 
 RESULTS = Path(__file__).resolve().parent / "results"
 DURATION_S = 60

@@ -9,7 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-SKETCH=src/rig/board/firmware/rig_board/rig_board.ino
+SKETCH=rig/board/firmware/rig_board/rig_board.ino
 FQBN=arduino:avr:mega:cpu=atmega2560
 OUT=${FIRMWARE_BUILD_DIR:-build/firmware}
 

@@ -158,7 +158,7 @@ def test_lab_rig_needs_its_hardware_or_sim(tmp_path, capsys):
 
 def test_a_pull_outside_the_workspace_is_refused_before_anything_moves(tmp_path, capsys):
     small = tmp_path / "small.toml"
-    text = (Path(__file__).parents[1] / "src/rig/rigs/sim.toml").read_text()
+    text = (Path(__file__).parents[1] / "rig/rigs/sim.toml").read_text()
     small.write_text(text.replace("x_mm = [120.0, 500.0]", "x_mm = [200.0, 500.0]"))
     assert (
         main(

@@ -1,0 +1,1 @@
+"""The rig: its configuration, device interfaces, and real and simulated backends."""

@@ -1,0 +1,44 @@
+"""The simulated operator: seats each tomato and fires the release when tension is high.
+
+A person watches the string and presses release once its tension looks high; they act
+after a human reaction delay, drawn per trial. The press goes through the same command
+as the console's button.
+"""
+
+from collections.abc import Callable
+
+from rig.sim.physics.specimen import Specimen
+from rig.sim.physics.world import SimWorld
+
+WATCH_RATE_HZ = 50.0
+
+
+class SimOperator:
+    """Seats specimens in the world and presses release through `press_release`."""
+
+    def __init__(self, world: SimWorld, specimens: list[Specimen]) -> None:
+        self.world = world
+        self.specimens = specimens
+        self.press_release: Callable[[str], None] = lambda source: None
+        self._press_at_ns: int | None = None
+        self._pressed = False
+        world.add_emitter(WATCH_RATE_HZ, self._watch)
+
+    def seat(self, trial_index: int, on_magnet: bool) -> None:
+        """Put trial `trial_index`'s tomato between the fingers (1-based)."""
+        self.world.seat(self.specimens[trial_index - 1], on_magnet, trial_index)
+        self._press_at_ns = None
+        self._pressed = False
+
+    def unseat(self) -> None:
+        self.world.unseat()
+
+    def _watch(self, t_ns: int) -> None:
+        g = self.world.grasp
+        if g is None or not g.on_magnet or self._pressed:
+            return
+        if self._press_at_ns is None and g.tension_n >= g.specimen.operator_threshold_n:
+            self._press_at_ns = t_ns + int(g.specimen.operator_delay_s * 1e9)
+        if self._press_at_ns is not None and t_ns >= self._press_at_ns:
+            self._pressed = True
+            self.press_release("sim-operator")

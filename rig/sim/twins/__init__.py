@@ -1,0 +1,1 @@
+"""In-process device twins: each samples the world the way its real device would."""

@@ -1,0 +1,1 @@
+"""Wire-level simulators: the real drivers talk to these over their real transports."""

@@ -1,0 +1,31 @@
+"""`python -m rig.sim.wire.fake_xarm --host 127.0.0.2`: serve a fake xArm until Ctrl-C."""
+
+import argparse
+import threading
+
+from rig.sim.wire.fake_xarm.server import CONTROL_PORT, DEFAULT_VERSION, FakeXArm
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m rig.sim.wire.fake_xarm", description=__doc__)
+    parser.add_argument("--host", default="127.0.0.2", help="a 127.0.0.N address of its own")
+    parser.add_argument(
+        "--control-port",
+        type=int,
+        default=CONTROL_PORT,
+        help="502 needs root; with another port, patch XCONF.SocketConf.TCP_CONTROL_PORT",
+    )
+    parser.add_argument("--version", default=DEFAULT_VERSION, help="what GET_VERSION answers")
+    args = parser.parse_args(argv)
+    fake = FakeXArm(args.host, args.control_port, version=args.version).start()
+    print(f"{fake.listening()}; Ctrl-C stops it", flush=True)
+    try:
+        threading.Event().wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        fake.stop()
+
+
+if __name__ == "__main__":
+    main()

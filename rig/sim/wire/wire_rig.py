@@ -1,0 +1,201 @@
+"""The wire-level simulated rig: every real driver against a simulator on its transport.
+
+One `SimWorld` couples them, advanced in real time by the simulated sensor board as it
+writes frames into its pty: the fake xArm controller's TCP drives the gripper, its
+controller outputs drive the valve and the magnet, and the board's frames (with the
+load cell on its bridge ADC) carry what the physics makes of that. The camera is a
+video file of the simulated view, replayed through the real OpenCV capture path. The
+simulated operator seats each tomato and presses release through the runner, as on the
+in-process simulated rig.
+"""
+
+import os
+import tempfile
+import threading
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from rig.config import (
+    ArduinoBoardConfig,
+    BoardAdcLoadCellConfig,
+    OpenCVCameraConfig,
+    OutputsConfig,
+    RigConfig,
+    XArmConfig,
+    XArmOutputConfig,
+)
+from rig.sim.physics.operator import SimOperator
+from rig.sim.physics.world import SimWorld
+from rig.sim.twins.board import SimSensorBoard
+from rig.sim.twins.camera import SimCamera
+from rig.sim.wire.board_source import LOADCELL_NOISE_COUNTS, NEWTONS_PER_COUNT
+from rig.sim.wire.fake_xarm import FakeXArm
+from rig.sim.wire.pty_board import PtyBoard
+
+VALVE_PIN, MAGNET_PIN = 0, 1
+CAMERA_SECONDS = 10
+WIRE_SIM_STALL_TIMEOUT_S = 0.3
+
+
+class _DrivenSource:
+    """Raw counts for the pty board from a world that the fake controller drives."""
+
+    loadcell = True
+
+    def __init__(self, rig: "WireSimRig") -> None:
+        self.rig = rig
+        self.board = SimSensorBoard(rig.world, rig.config.board.rate_hz)
+        self._valve = self._magnet = None
+
+    def __call__(self, t_ns: int):
+        rig, world = self.rig, self.rig.world
+        outputs = rig.fake.cgpio_outputs
+        with rig.lock:
+            valve, magnet = bool(outputs[VALVE_PIN]), bool(outputs[MAGNET_PIN])
+            if valve != self._valve:
+                world.valve_on = self._valve = valve
+            if magnet != self._magnet:
+                self._magnet = magnet
+                world.set_magnet(magnet)
+            world.advance_following(t_ns, rig.fake.position)
+            imu, adc = self.board.raw_counts(t_ns)
+            g = world.grasp
+            force = g.friction_n if g is not None else 0.0
+            count = round(force / NEWTONS_PER_COUNT + world.noise.normal(0, LOADCELL_NOISE_COUNTS))
+        return tuple(tuple(int(c) for c in row) for row in imu), adc, int(count)
+
+
+class _LockedOperator:
+    """The simulated operator, seating tomatoes in a world another thread advances."""
+
+    def __init__(self, operator: SimOperator, lock: threading.RLock) -> None:
+        self._operator, self._lock = operator, lock
+
+    @property
+    def press_release(self):
+        return self._operator.press_release
+
+    @press_release.setter
+    def press_release(self, callback) -> None:
+        self._operator.press_release = callback
+
+    def seat(self, trial_index: int, on_magnet: bool) -> None:
+        with self._lock:
+            self._operator.seat(trial_index, on_magnet)
+
+    def unseat(self) -> None:
+        with self._lock:
+            self._operator.unseat()
+
+
+class WireSimRig:
+    """Start the fake xArm, the pty board and the camera file; give the rig file for them.
+
+    Use as a context manager. `host` must be a 127.0.0.N address of its own: the SDK's
+    report ports are fixed, so two fakes cannot share one address.
+    """
+
+    def __init__(
+        self,
+        config: RigConfig,
+        seed: int,
+        specimens,
+        host: str = "127.0.0.2",
+        workdir: Path | None = None,
+        drift_ppm: float = 2000.0,
+        corrupt: float = 0.0,
+        drop: float = 0.0,
+    ) -> None:
+        self.config = config
+        self.seed = seed
+        self.specimens = specimens
+        self.host = host
+        self.drift_ppm = drift_ppm
+        self.corrupt, self.drop = corrupt, drop  # fault injection on the board's link
+        self._tmp = None if workdir else tempfile.TemporaryDirectory(prefix="rig-wire-sim-")
+        self.workdir = Path(workdir or self._tmp.name)
+        self.lock = threading.RLock()
+        self.world = SimWorld(config, seed)
+        self.fake: FakeXArm | None = None
+        self.board: PtyBoard | None = None
+        self.operator = _LockedOperator(SimOperator(self.world, specimens), self.lock)
+
+    def __enter__(self) -> "WireSimRig":
+        self.workdir.mkdir(parents=True, exist_ok=True)
+        self.camera_file = self.workdir / "camera.avi"
+        _write_camera_file(self.camera_file, self.config, self.seed)
+        home = tuple(self.config.motion.home.to_pose().as_list())
+        self.fake = FakeXArm(self.host, home=home).start()
+        self.board = PtyBoard(
+            _DrivenSource(self),
+            rate_hz=self.config.board.rate_hz,
+            drift_ppm=self.drift_ppm,
+            seed=self.seed,
+            link=str(self.workdir / "board"),
+            loadcell=True,
+            corrupt=self.corrupt,
+            drop=self.drop,
+            keep_log=bool(self.corrupt or self.drop),  # what was sent, to check what arrived
+        ).start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.board is not None:
+            self.board.close()
+        if self.fake is not None:
+            self.fake.stop()
+        if self._tmp is not None:
+            self._tmp.cleanup()
+
+    def rig_config(self) -> RigConfig:
+        """The rig file for the real drivers, pointed at these simulators."""
+        outputs = self.config.outputs
+        return self.config.model_copy(
+            update={
+                "name": f"{self.config.name} (wire-level simulators)",
+                "arm": XArmConfig(kind="xarm", ip=self.host),
+                "board": ArduinoBoardConfig(
+                    kind="arduino",
+                    port=str(self.workdir / "board"),
+                    rate_hz=self.config.board.rate_hz,
+                    # the simulated board shares this process (and its GIL) with the drivers,
+                    # the recorder and the runner: a busy machine can hold it up for 100 ms
+                    stall_timeout_s=WIRE_SIM_STALL_TIMEOUT_S,
+                ),
+                "loadcell": BoardAdcLoadCellConfig(
+                    kind="board_adc", newtons_per_count=NEWTONS_PER_COUNT
+                ),
+                "camera": OpenCVCameraConfig(
+                    kind="opencv", device=str(self.camera_file), loop=True
+                ),
+                "outputs": OutputsConfig(
+                    valve=XArmOutputConfig(
+                        kind="xarm_controller_gpio",
+                        pin=VALVE_PIN,
+                        safe_state=outputs.valve.safe_state,
+                    ),
+                    magnet=XArmOutputConfig(
+                        kind="xarm_controller_gpio",
+                        pin=MAGNET_PIN,
+                        safe_state=outputs.magnet.safe_state,
+                    ),
+                ),
+            }
+        )
+
+
+def _write_camera_file(path: Path, config: RigConfig, seed: int) -> None:
+    """Ten seconds of the simulated camera's view of a seated tomato, as MJPG."""
+    cam = config.camera
+    width, height, fps = getattr(cam, "width", 1280), getattr(cam, "height", 720), 30.0
+    renderer = SimCamera(SimWorld(config, seed), width, height, fps)
+    writer = cv2.VideoWriter(os.fspath(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (width, height))
+    try:
+        for i in range(int(CAMERA_SECONDS * fps)):
+            closing = min(1.0, i / 15)
+            jpeg = renderer._render((27.0, 0.0, round(closing, 2)))
+            writer.write(cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR))
+    finally:
+        writer.release()

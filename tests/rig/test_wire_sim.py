@@ -1,0 +1,190 @@
+"""Every real driver against its simulator on the real transport, through `rig run`.
+
+The fake xArm controller binds 127.0.0.2's control port 502: that needs root, which
+these test machines give; elsewhere the module is skipped with the reason.
+"""
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rich.console import Console
+
+from acquisition import open_trial
+from protocols import RunStopped, seed_streams
+from rig.cli import main
+from rig.commands.run import prepare_resume, prepare_run
+from rig.config import load_rig
+from rig.factory import wire_simulators
+from rig.sim import draw_specimens
+from rig.sim.wire.wire_rig import WIRE_SIM_STALL_TIMEOUT_S
+
+pytestmark = pytest.mark.skipif(os.geteuid() != 0, reason="the fake xArm listens on port 502")
+
+HOST = "127.0.0.2"
+
+
+def test_rig_check_and_a_pick_run_use_every_real_driver(tmp_path, capsys):
+    assert main(["check", "--wire-sim"]) == 0
+    out = capsys.readouterr().out
+    for kind in ("xarm", "xarm_controller_gpio", "arduino", "board_adc", "opencv"):
+        assert kind in out
+    assert "every device answered" in out
+
+    assert (
+        main(
+            [
+                "run",
+                "--protocol",
+                "pick",
+                "--n",
+                "1",
+                "--seed",
+                "5",
+                "--wire-sim",
+                "--headless",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
+    session = next(tmp_path.iterdir())
+    trial = open_trial(session / "trial-0001.mcap")
+    assert set(trial.topics) == {"/board", "/loadcell", "/camera/image", "/arm/state", "/events"}
+    assert trial.schemas["/camera/image"] == "foxglove.CompressedImage"
+    kinds = [m.data["kind"] for m in trial.messages("/events")]
+    assert "release_fired" in kinds
+    board = [(m.log_time_ns, m.data) for m in trial.messages("/board")]
+    rate = (len(board) - 1) / ((board[-1][0] - board[0][0]) / 1e9)
+    assert rate == pytest.approx(150, rel=0.02)
+    released = next(
+        m.log_time_ns for m in trial.messages("/events") if m.data["kind"] == "release_fired"
+    )
+    force = [(t, m.data["force_n"]) for m in trial.messages("/loadcell") for t in [m.log_time_ns]]
+    before = max(f for t, f in force if t < released)
+    after = [f for t, f in force if t > released + 300_000_000]
+    assert before > 1.0 and max(after) < 0.2  # the string went slack on release
+    pose = [m.data["pose"] for m in trial.messages("/arm/state")]
+    assert pose[-1][0] - pose[0][0] == pytest.approx(-180, abs=1)
+
+
+def _specimens(seed, n):
+    config, _ = load_rig(None)
+    return config, draw_specimens(seed_streams(seed)[1], config.sim, n)
+
+
+FAULTS = {
+    # what is done 0.5 s into the pull, and what the aborted trial's reason names
+    "board unplugged": (lambda sims: sims.board.unplug(), "went away", lambda s: s.board.replug()),
+    "board stalled": (lambda sims: sims.board.stall(1000), "no frame for", lambda s: None),
+    "C31 collision": (lambda sims: sims.fake.inject_collision(after_s=0.0), "31", lambda s: None),
+}
+
+
+@pytest.mark.parametrize("fault", list(FAULTS))
+def test_a_fault_mid_pull_stops_the_arm_aborts_the_trial_and_the_session_resumes(tmp_path, fault):
+    inject, reason, repair = FAULTS[fault]
+    config, specimens = _specimens(8, 1)
+    with wire_simulators(config, 8, specimens, host=HOST) as sims:
+        prepared = prepare_run(
+            sims.rig_config(),
+            "wire",
+            "",
+            "slip",
+            1,
+            8,
+            tmp_path,
+            specimens=specimens,
+            operator=sims.operator,
+        )
+        runner, rig = prepared.runner, prepared.rig
+        injected = {}
+
+        def inject_in_the_pull(update):
+            if update.get("type") == "phase" and update.get("phase") == "pulling" and not injected:
+                injected["at"] = time.monotonic()
+                inject(sims)
+
+        runner.observers.append(inject_in_the_pull)
+        rig.connect()
+        try:
+            with pytest.raises(Exception) as caught:
+                runner.run()
+        finally:
+            rig.close()
+        assert not isinstance(caught.value, RunStopped)
+        halted = sims.fake.halted_at
+        # a stall is a stall only once the watchdog has waited for it
+        detection = WIRE_SIM_STALL_TIMEOUT_S if fault == "board stalled" else 0.0
+        assert halted is not None and halted - injected["at"] < detection + 0.2
+        aborted = [e for e in prepared.session.journal.entries() if e["kind"] == "trial_aborted"]
+        assert aborted and reason in aborted[0]["reason"]
+        first = sorted(prepared.session.path.glob("trial-0001*.mcap"))[0]
+        outcome = open_trial(first).metadata["outcome"]
+        assert outcome["status"] == "aborted"
+        assert open_trial(first).topics["/board"] > 60  # the file up to the fault is intact
+
+        repair(sims)  # the device is back: the session goes on where it stopped
+        resumed = prepare_resume(prepared.session, Console(), wire=sims)
+        resumed.rig.connect()
+        try:
+            resumed.runner.run()
+        finally:
+            resumed.rig.close()
+    finished = [e for e in prepared.session.journal.entries() if e["kind"] == "trial_finished"]
+    assert [e["trial"] for e in finished] == [1]
+
+
+def test_calibrate_imu_writes_the_rig_files_calibration_and_keeps_the_old_file(tmp_path, capsys):
+    rig_file = tmp_path / "rig.toml"
+    original = (Path(__file__).parents[2] / "rig/rigs/sim.toml").read_text()
+    rig_file.write_text(original)
+    calibrate = ["calibrate", "imu", "--rig", str(rig_file), "--wire-sim", "--seconds", "0.5"]
+    assert main([*calibrate, "--write"]) == 0
+    config, _ = load_rig(rig_file)
+    gyro = config.calibration.imu.gyro_bias_counts
+    assert any(abs(v) > 1 for row in gyro for v in row)  # the simulated biases were found
+    backups = list(tmp_path.glob("rig.toml.*.bak"))
+    assert len(backups) == 1 and backups[0].read_text() == original
+    assert main([*calibrate, "--write"]) == 0  # a second calibration replaces the section
+    assert rig_file.read_text().count("[calibration.imu]") == 1
+    assert len(list(tmp_path.glob("rig.toml.*.bak"))) == 2  # and keeps both earlier files
+
+
+def test_a_noisy_link_never_yields_a_corrupted_sample_and_the_outcome_counts_it(tmp_path):
+    config, specimens = _specimens(9, 1)
+    with wire_simulators(config, 9, specimens, host=HOST, corrupt=0.02, drop=0.01) as sims:
+        prepared = prepare_run(
+            sims.rig_config(),
+            "wire",
+            "",
+            "slip",
+            1,
+            9,
+            tmp_path,
+            specimens=specimens,
+            operator=sims.operator,
+        )
+        prepared.rig.connect()
+        try:
+            prepared.runner.run()
+        finally:
+            prepared.rig.close()
+        sent = {}
+        for f in sims.board.log:  # the latest frame the simulator sent with each seq
+            sent[f.frame.seq] = f
+    trial = open_trial(prepared.session.path / "trial-0001.mcap")
+    outcome = trial.metadata["outcome"]
+    samples = [m.data for m in trial.messages("/board")]
+    for s in samples:
+        frame = sent[s["seq"]]
+        assert not frame.dropped
+        assert (s["ir"], s["tension"], s["tactile"]) == tuple(frame.frame.adc)
+        accel = [[c / 8192 * 9.80665 for c in row[:3]] for row in frame.frame.imu]
+        assert np.allclose(s["accel"], accel, atol=1e-4)
+    damaged = int(outcome["device.board.crc_errors"]) + int(outcome["device.board.cobs_errors"])
+    assert damaged > 0 and int(outcome["device.board.frames_lost"]) > 0
+    assert int(outcome["device.board.frames_ok"]) == len(samples)
