@@ -70,7 +70,7 @@ class TrialRunner(RunnerCommands):
         self.observers = list(observers)
         self.trials = list(trials) if trials is not None else [t.index for t in schedule.trials]
         self.interactive = interactive
-        self.confirm_seating = rig.operator is None if confirm_seating is None else confirm_seating
+        self.confirm_seating = rig.person is None if confirm_seating is None else confirm_seating
         self.results: list[TrialResult] = []
         self.phase = "idle"
         self.trial_index = 0
@@ -78,7 +78,7 @@ class TrialRunner(RunnerCommands):
         RunnerCommands.__init__(self)
         self._health = HealthCheck(rig, self.qa.stall_timeout_s)
         # unpaced virtual time: waiting for a person must not spin the simulated world
-        self._virtual = rig.simulated and not getattr(rig.clock, "realtime", False)
+        self._virtual = not rig.clock.runs_by_itself
         self._recorder: TrialRecorder | None = None
         self._sink: RecordingSink | None = None
         self._release_ns: int | None = None
@@ -88,8 +88,8 @@ class TrialRunner(RunnerCommands):
         self._seated = False
         self._specimen_id = ""
         self._notes: list[str] = []
-        if auto_release and rig.operator is not None:
-            rig.operator.press_release = self.request_release
+        if auto_release and rig.person is not None:
+            rig.person.press_release = self.request_release
 
     def live_dropped(self) -> dict[str, int]:
         """Drops of the trial now recording, per topic (empty between trials)."""
@@ -183,8 +183,8 @@ class TrialRunner(RunnerCommands):
                 choice = self._ask("stopped", index, stop.reason)
                 if choice == "end":
                     raise RunStopped(f"{stop.reason}; the operator ended the session")
-                if self.rig.operator is not None:
-                    self.rig.operator.unseat()
+                if self.rig.person is not None:
+                    self.rig.person.unseat()
                 self._home()  # from wherever the stop left the arm
                 return choice
             except _Stop as again:
@@ -223,8 +223,8 @@ class TrialRunner(RunnerCommands):
             )
             self._idle_until(lambda: self._seated)
             self.session.journal.append("seated", trial=trial.index, specimen_id=self._specimen_id)
-        if self.rig.operator is not None:
-            self.rig.operator.seat(trial.index, self.spec.string_on_magnet)
+        if self.rig.person is not None:
+            self.rig.person.seat(trial.index, self.spec.string_on_magnet)
 
     def _run_trial(self, trial: ScheduledTrial) -> TrialResult:
         rig, timing, journal = self.rig, self.rig.config.trial, self.session.journal
@@ -327,8 +327,8 @@ class TrialRunner(RunnerCommands):
         rig.valve.release()
         self._wait(timing.open_s)
         self._move(trial.return_trajectory)
-        if rig.operator is not None:
-            rig.operator.unseat()
+        if rig.person is not None:
+            rig.person.unseat()
         return result
 
     # --- steps -----------------------------------------------------------------------

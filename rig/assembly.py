@@ -1,32 +1,53 @@
 """A rig's devices, connected together and closed into their safe states."""
 
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass
 
-from rig.config import RigConfig
+from rig.config import OutputConfig, RigConfig
 from rig.errors import RigError
+from rig.interfaces import (
+    Arm,
+    Camera,
+    Clock,
+    Device,
+    DigitalOutput,
+    LoadCell,
+    SensorBoard,
+    SimulatedPerson,
+    Stream,
+)
 
 
 @dataclass
 class Rig:
-    """The devices of one rig, connected together and closed into their safe states."""
+    """The devices of one rig, connected together and closed into their safe states.
+
+    `extra_streams` are streams that are not devices of the rig (the simulator's
+    `/sim/truth`); `person` is the simulated operator, on a simulated rig only.
+    """
 
     config: RigConfig
-    arm: object
-    valve: object
-    magnet: object
-    board: object
-    loadcell: object
-    camera: object
-    clock: object
-    streams: list = field(default_factory=list)  # everything that publishes samples
-    operator: object | None = None  # the simulated operator, on the simulated rig
-    world: object | None = None
+    arm: Arm
+    valve: DigitalOutput
+    magnet: DigitalOutput
+    board: SensorBoard
+    loadcell: LoadCell
+    camera: Camera
+    clock: Clock
+    extra_streams: tuple[Stream, ...] = ()
+    person: SimulatedPerson | None = None
 
     @property
     def simulated(self) -> bool:
-        return self.world is not None
+        """Whether a simulated person stands in for the operator (in-process or wire-level)."""
+        return self.person is not None
 
-    def devices(self) -> dict[str, object]:
+    @property
+    def streams(self) -> tuple[Stream, ...]:
+        """Everything that publishes samples, in the order the recorder makes channels."""
+        return (self.board, self.loadcell, self.camera, self.arm, *self.extra_streams)
+
+    def devices(self) -> dict[str, Device]:
         return {
             "arm": self.arm,
             "valve": self.valve,
@@ -44,12 +65,27 @@ class Rig:
                 device.connect()
             except (RigError, OSError) as e:
                 failures.append(f"{name}: {e}")
-        for stream in self.streams:
-            if stream not in self.devices().values():
-                stream.connect()
+        for stream in self.extra_streams:
+            stream.connect()
         if failures:
             self.safe_stop()
             raise RigError("could not connect:\n  " + "\n  ".join(failures))
+
+    def check(self) -> None:
+        """Raise the first fault any device or stream stored (each is checked once)."""
+        seen: set[int] = set()
+        for device in (*self.devices().values(), *self.extra_streams):
+            if id(device) not in seen:
+                seen.add(id(device))
+                device.check()
+
+    def counters(self) -> dict[str, int]:
+        """Every device's counters, as `device.<name>.<counter>`."""
+        return {
+            f"device.{name}.{key}": value
+            for name, device in self.devices().items()
+            for key, value in device.stats().items()
+        }
 
     def safe_stop(self) -> list[str]:
         """Stop the arm and put both outputs in the states the rig file names.
@@ -72,20 +108,20 @@ class Rig:
 
     def close(self) -> list[str]:
         problems = self.safe_stop()
-        for device in [*self.devices().values(), *self.streams]:
+        for device in [*self.devices().values(), *self.extra_streams]:
             try:
                 device.close()
             except Exception as e:  # noqa: BLE001
-                problems.append(f"closing {device}: {e}")
+                problems.append(f"closing the {device.name}: {e}")
         return problems
 
     def __enter__(self) -> "Rig":
         self.connect()
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
-def _safe(output, cfg):
+def _safe(output: DigitalOutput, cfg: OutputConfig) -> Callable[[], None]:
     return output.engage if cfg.safe_state == "engaged" else output.release

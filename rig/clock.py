@@ -6,7 +6,7 @@ import time
 class MonotonicClock:
     """Integer nanoseconds since the clock was made, from `time.monotonic_ns()`."""
 
-    realtime = True
+    runs_by_itself = True
 
     def __init__(self) -> None:
         self._origin = time.monotonic_ns()

@@ -3,13 +3,21 @@
 from rig.assembly import Rig
 from rig.config import RigConfig
 from rig.errors import ConfigError
+from rig.interfaces import SimulatedPerson
 from rig.safety import motion_check
 
 
-def build_rig(config: RigConfig, seed: int, specimens=None, realtime: bool = False) -> Rig:
+def build_rig(
+    config: RigConfig,
+    seed: int,
+    specimens=None,
+    realtime: bool = False,
+    person: SimulatedPerson | None = None,
+) -> Rig:
     """Make (not connect) the devices the rig file names.
 
-    The simulated rig is all-or-nothing: its devices share one world.
+    The simulated rig is all-or-nothing: its devices share one world. `person` is the
+    simulated operator of the wire-level simulators, whose world is outside the rig.
     """
     if config.is_simulated:
         return _build_sim(config, seed, specimens or [], realtime)
@@ -27,10 +35,10 @@ def build_rig(config: RigConfig, seed: int, specimens=None, realtime: bool = Fal
             f"{', '.join(sim)} {'is' if len(sim) == 1 else 'are'} simulated but the rest of the "
             "rig is real; simulated devices share one world, so use them all or none"
         )
-    return _build_real(config)
+    return _build_real(config, person)
 
 
-def _build_real(config: RigConfig) -> Rig:
+def _build_real(config: RigConfig, person: SimulatedPerson | None) -> Rig:
     from rig.board import ArduinoBoard
     from rig.camera import OpenCVCamera
     from rig.clock import MonotonicClock
@@ -77,7 +85,7 @@ def _build_real(config: RigConfig) -> Rig:
         loadcell=loadcell,
         camera=camera,
         clock=clock,
-        streams=[board, loadcell, camera, arm],
+        person=person,
     )
 
 
@@ -129,9 +137,8 @@ def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool) -> Rig:
         loadcell=loadcell,
         camera=camera,
         clock=SimClock(world, realtime=realtime),
-        streams=[board, loadcell, camera, arm, truth],
-        operator=SimOperator(world, specimens),
-        world=world,
+        extra_streams=(truth,),
+        person=SimOperator(world, specimens),
     )
 
 
@@ -140,8 +147,8 @@ def wire_simulators(
 ):
     """Every simulator on its real transport (a context manager): see `rig.sim.wire.wire_rig`.
 
-    Its `rig_config()` is the rig file for the real drivers; build it with `build_rig` and
-    set the rig's `operator` to its `operator`.
+    Its `rig_config()` is the rig file for the real drivers; build it with `build_rig`,
+    giving its `operator` as the rig's `person`.
     """
     from rig.sim.wire.wire_rig import WireSimRig
 

@@ -304,9 +304,8 @@ def prepare_run(
         schedule = build_schedule(
             config, protocol.name, n, seed, [s.as_dict() for s in specimens] if specimens else None
         )
-    rig = build_rig(config, seed, specimens, realtime=realtime)
-    if operator is not None:  # the simulated operator of the wire-level simulators
-        rig.operator = operator
+    # `operator`: the simulated operator of the wire-level simulators
+    rig = build_rig(config, seed, specimens, realtime=realtime, person=operator)
     _refuse_headless_person(config, protocol, interactive or operator is not None)
     if hardware is None:
         hardware = "simulated rig (SimWorld)" if config.is_simulated else "lab rig"
@@ -370,10 +369,9 @@ def prepare_resume(
             "the versions it was recorded with"
         )
     realtime = realtime or (interactive and config.is_simulated)
-    rig = build_rig(config, seed, specimens, realtime=realtime)
-    if wire is not None:
-        rig.operator = wire.operator
-    _refuse_headless_person(config, protocol, interactive or rig.operator is not None)
+    person = wire.operator if wire is not None else None
+    rig = build_rig(config, seed, specimens, realtime=realtime, person=person)
+    _refuse_headless_person(config, protocol, interactive or rig.person is not None)
     plan = plan_resume(session, n)
     for name in plan.recovered:
         console.print(

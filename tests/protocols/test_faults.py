@@ -67,8 +67,7 @@ class FakeBrokenStream:
 def break_device(rig, attr: str, mode: str, **kw) -> FakeBrokenStream:
     inner = getattr(rig, attr)
     fake = FakeBrokenStream(inner, mode, **kw)
-    setattr(rig, attr, fake)
-    rig.streams[rig.streams.index(inner)] = fake
+    setattr(rig, attr, fake)  # Rig.streams is made from the device fields
     return fake
 
 
@@ -322,12 +321,29 @@ def xarm_control_port():
         yield 50200
 
 
-class FakeSilentDevice:
-    """A device this test does without (the fake controller has no sensors): it only connects."""
+class FakeSilentStream:
+    """A stream this test does without (the fake controller has no sensors): it never publishes."""
+
+    features = ()
+    rate_hz = 150.0
+
+    def __init__(self, topic: str, message_type: type) -> None:
+        self.topic, self.message_type, self.name = topic, message_type, f"silent {topic}"
 
     def connect(self) -> None: ...
 
     def close(self) -> None: ...
+
+    def check(self) -> None: ...
+
+    def stats(self) -> dict[str, int]:
+        return {}
+
+    def describe(self) -> str:
+        return self.name
+
+    def subscribe(self, callback):
+        return lambda: None
 
 
 def _xarm_run(tmp_path, host: str, port: int):
@@ -339,10 +355,13 @@ def _xarm_run(tmp_path, host: str, port: int):
     from rig.clock import MonotonicClock
     from rig.commands.run import PreparedRun
     from rig.safety import motion_check
+    from rig.samples import BoardReading, CameraFrame, ForceReading
     from rig.sim.wire.fake_xarm import FakeXArm
     from rig.xarm import XArm, XArmOutput
 
     config, _ = load_rig(Path(__file__).parents[2] / "rigs" / "lab.toml")
+    # the silent sensor streams must not trip the stall watchdog before the signal comes
+    config = config.model_copy(update={"qa": config.qa.model_copy(update={"stall_timeout_s": 60})})
     fake = FakeXArm(host, port).start()
     clock = MonotonicClock()
     arm = XArm(
@@ -354,11 +373,10 @@ def _xarm_run(tmp_path, host: str, port: int):
         arm=arm,
         valve=XArmOutput(arm, outputs.valve.kind, outputs.valve.pin, name="gripper valve"),
         magnet=XArmOutput(arm, outputs.magnet.kind, outputs.magnet.pin, name="release magnet"),
-        board=FakeSilentDevice(),
-        loadcell=FakeSilentDevice(),
-        camera=FakeSilentDevice(),
+        board=FakeSilentStream("/board", BoardReading),
+        loadcell=FakeSilentStream("/loadcell", ForceReading),
+        camera=FakeSilentStream("/camera/image", CameraFrame),
         clock=clock,
-        streams=[arm],
     )
     schedule = build_schedule(config, "slip", 2, 9)
     session = create_session(

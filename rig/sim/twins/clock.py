@@ -20,6 +20,11 @@ class SimClock:
         self._wall_origin: float | None = None
         self._virtual_origin = 0
 
+    @property
+    def runs_by_itself(self) -> bool:
+        """Paced to the wall clock, time passes; unpaced, it holds still between sleeps."""
+        return self.realtime
+
     def now_ns(self) -> int:
         return self.world.t_ns
 

@@ -19,6 +19,15 @@ class SimValve:
     def close(self) -> None:
         self._connected = False
 
+    def check(self) -> None:
+        """A simulated output stores no faults: there is nothing to raise."""
+
+    def stats(self) -> dict[str, int]:
+        return {}
+
+    def describe(self) -> str:
+        return self.name
+
     def _require(self) -> None:
         if not self._connected:
             raise NotConnectedError(self.name)

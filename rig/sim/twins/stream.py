@@ -38,6 +38,15 @@ class SimStream:
     def __exit__(self, *exc) -> None:
         self.close()
 
+    def check(self) -> None:
+        """A simulated device stores no faults: there is nothing to raise."""
+
+    def stats(self) -> dict[str, int]:
+        return {}
+
+    def describe(self) -> str:
+        return f"{self.name} at {self.rate_hz:g} Hz"
+
     def subscribe(self, callback: Callable[[Any], None]) -> Callable[[], None]:
         if not self._connected:
             raise NotConnectedError(self.name)
