@@ -103,6 +103,11 @@ class TrialRecorder:
 
     With `block_when_full` (virtual time: nothing waits on the wall clock) a full queue
     makes the producer wait; otherwise the sample is dropped and counted for its topic.
+
+    Use it as a context manager: `with TrialRecorder(...) as recorder:` starts it, and a
+    block that raises before `finish()` aborts the recording — the file is finished with
+    an `aborted` outcome that says why, or, if even that fails (a full disk), its
+    `.partial` is left for recovery. Either way the writer thread has ended.
     """
 
     def __init__(
@@ -146,6 +151,20 @@ class TrialRecorder:
         )
         self._thread.start()
         return self
+
+    def __enter__(self) -> "TrialRecorder":
+        return self.start()
+
+    def __exit__(self, exc_type: object, exc: BaseException | None, tb: object) -> None:
+        if exc is not None and self._thread is not None and not self._closing:
+            self.abort(f"{type(exc).__name__}: {exc}")
+
+    def abort(self, reason: str) -> RecorderStats | None:
+        """Finish the file as an aborted trial; None, the `.partial` kept, if that fails."""
+        try:
+            return self.finish({"status": "aborted", "reason": reason})
+        except RecordingError:
+            return None
 
     def put(self, sample: Sample) -> None:
         """Queue a sample for writing; samples on unknown topics are a programming error."""

@@ -7,10 +7,8 @@ on disk (the journal says which file superseded which).
 """
 
 import fcntl
-import json
 import os
 import re
-import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -18,6 +16,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from acquisition.journal import Journal
+from acquisition.record import SessionRecord, parse_record
 from rig.errors import ConfigError, RecordingError
 
 SESSION_FILE = "session.json"
@@ -55,7 +54,7 @@ class Session:
     """An open session folder."""
 
     path: Path
-    record: dict
+    record: SessionRecord
 
     @property
     def journal(self) -> Journal:
@@ -76,10 +75,13 @@ class Session:
         order = {"finished": 0, "partial": 1, "recovered": 2}
         return sorted(out, key=lambda a: (a.index, a.attempt, order[a.state]))
 
+    def next_attempt(self, index: int) -> int:
+        """The number of a new attempt at trial `index`: after every one on disk."""
+        return max((a.attempt for a in self.attempts(index)), default=0) + 1
+
     def next_trial_path(self, index: int) -> Path:
         """The file for a new attempt at trial `index`: never one that exists in any form."""
-        tried = [a.attempt for a in self.attempts(index)]
-        return self.trial_path(index, max(tried, default=0) + 1)
+        return self.trial_path(index, self.next_attempt(index))
 
     def latest_attempt(self, index: int) -> TrialAttempt | None:
         """The newest attempt at trial `index`, crashed or not."""
@@ -120,20 +122,20 @@ class Session:
             os.close(fd)
 
 
-def create_session(parent: Path, protocol: str, record: dict) -> Session:
+def create_session(parent: Path, record: SessionRecord) -> Session:
     """Make a new session folder under `parent` and write its start record."""
     parent = Path(parent)
     if (parent / SESSION_FILE).exists():
         raise ConfigError(
-            f"{parent} is itself a session (it holds {SESSION_FILE}); give --out the folder "
-            "that holds sessions, e.g. its parent"
+            f"{parent} is itself a session (it holds {SESSION_FILE}); sessions go into the "
+            "folder that holds sessions, e.g. its parent"
         )
     if parent.exists() and not parent.is_dir():
-        raise ConfigError(f"--out {parent} is a file, not a folder")
+        raise ConfigError(f"{parent} is a file, not a folder for sessions")
     parent.mkdir(parents=True, exist_ok=True)
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     for n in range(1, 1000):
-        name = f"{stamp}_{protocol}" + (f"-{n}" if n > 1 else "")
+        name = f"{stamp}_{record.protocol}" + (f"-{n}" if n > 1 else "")
         try:
             (parent / name).mkdir()
         except FileExistsError:
@@ -142,13 +144,7 @@ def create_session(parent: Path, protocol: str, record: dict) -> Session:
         break
     else:
         raise RecordingError(f"could not create a new session folder in {parent}")
-    record = {
-        "uid": str(uuid.uuid4()),
-        "protocol": protocol,
-        "created": datetime.now(UTC).isoformat(timespec="seconds"),
-        **record,
-    }
-    _write_new(path / SESSION_FILE, json.dumps(record, indent=2) + "\n")
+    _write_new(path / SESSION_FILE, record.to_json())
     return Session(path, record)
 
 
@@ -158,7 +154,7 @@ def open_session(path: Path) -> Session:
     file = path / SESSION_FILE
     if not file.exists():
         raise ConfigError(f"{path} is not a session folder (no {SESSION_FILE})")
-    return Session(path, json.loads(file.read_text()))
+    return Session(path, parse_record(file.read_text(), file))
 
 
 def _write_new(path: Path, text: str) -> None:

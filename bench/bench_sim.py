@@ -3,7 +3,7 @@
 Runs `--trials` trials of the `slip` protocol and of the `pick` protocol on the built-in
 simulated rig (`rig.config.load_rig(None)`: camera 1280x720 JPEG at 30 fps), each with a
 fixed seed into a temporary session folder, exactly as `rig run` does but with the runner
-in the main thread: `prepare_run`, `rig.connect()`, `runner.run()`, `rig.close()`.
+in the main thread: `start_session`, `rig.connect()`, `runner.run()`, `rig.close()`.
 
 Every protocol is measured twice in the same run:
 
@@ -11,7 +11,7 @@ Every protocol is measured twice in the same run:
   not changed since it was last rendered;
 * cache off - `rig.camera.cache_frames = False`: every frame is rendered and re-encoded.
 
-For each it reports the wall seconds of the run (connect .. close; `prepare_run`, which
+For each it reports the wall seconds of the run (connect .. close; `start_session`, which
 draws and plans the schedule, is timed separately; an untimed one-trial warm-up run goes
 first so that lazy imports are not counted), the simulated seconds (the session
 clock at the end; it starts at 0), the recorded seconds (the sum of the trials'
@@ -38,8 +38,7 @@ from collections import Counter
 from datetime import UTC, datetime
 from pathlib import Path
 
-from rig.commands.run import prepare_run
-from rig.config import load_rig
+from protocols import start_session
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PROTOCOLS = ("slip", "pick")
@@ -78,13 +77,12 @@ def machine() -> dict:
 
 def run_once(protocol: str, trials: int, seed: int, cache_frames: bool) -> dict:
     """One session of `trials` trials; returns its timings and counts."""
-    config, source = load_rig(None)
-    cam = config.camera
     with tempfile.TemporaryDirectory(prefix="bench-sim-") as tmp:
         t0 = time.perf_counter()
-        prepared = prepare_run(config, source, "", protocol, trials, seed, Path(tmp))
+        prepared = start_session(protocol, trials, seed=seed, out=Path(tmp))
         prepare_s = time.perf_counter() - t0
         rig = prepared.rig
+        cam = rig.config.camera
         camera = rig.camera
         assert (camera.width, camera.height) == (1280, 720), "the camera must be at full size"
         camera.cache_frames = cache_frames
@@ -102,6 +100,7 @@ def run_once(protocol: str, trials: int, seed: int, cache_frames: bool) -> dict:
             results = prepared.runner.run()
         finally:
             problems = rig.close()
+            prepared.close()
         wall_s = time.perf_counter() - t1
         simulated_s = rig.clock.now_ns() / 1e9
     recorded_s = sum(r.duration_s for r in results)
@@ -144,7 +143,7 @@ def main(argv=None) -> int:
     if args.trials < 1:
         p.error("--trials must be at least 1")
 
-    # Warm-up, not reported: the first prepare_run pays for lazy imports (toppra, cv2, ...).
+    # Warm-up, not reported: the first start_session pays for lazy imports (toppra, cv2, ...).
     run_once(PROTOCOLS[0], 1, args.seed, True)
     runs = []
     # Alternate the order so that a slow patch of a noisy machine does not favour one mode.

@@ -93,9 +93,7 @@ def finished_trials(session_dir: Path) -> list[tuple[int, Path]]:
 def discover(session_dir: Path) -> list[TrialSource]:
     """Every trial the session folder or its journal knows of, each checked cheaply."""
     session = open_session(session_dir)
-    uid = str(session.record.get("uid", ""))
-    if not uid:
-        raise DatasetError(f"{session.path}: session.json has no uid")
+    uid = session.record.uid
     by_file: dict[str, dict] = {}  # the journal's last word on each finished file
     started = set()
     for e in session.journal.entries():

@@ -4,10 +4,12 @@ from collections import Counter
 
 from rich import box
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from protocols.results import TrialResult
+from protocols.updates import Notice, PhaseChanged, TrialFinished, Update
 
 
 class HeadlessProgress:
@@ -37,19 +39,18 @@ class HeadlessProgress:
     def __exit__(self, *exc) -> None:
         self.progress.stop()
 
-    def __call__(self, update: dict) -> None:
-        kind = update["type"]
-        if kind == "phase":
-            self.progress.update(self.task, phase=update["phase"])
-        elif kind == "trial_finished":
-            result: TrialResult = update["result"]
-            self.outcomes[result.result] += 1
-            if result.qa == "fail":
-                self.outcomes["qa fail"] += 1
-            text = "  ".join(f"{k} {v}" for k, v in sorted(self.outcomes.items()))
-            self.progress.update(self.task, advance=1 if result.good else 0, outcomes=text)
-        elif kind == "notice" and update.get("level") in ("warning", "error"):
-            self.progress.console.print(f"[yellow]{update['level']}:[/] {update['text']}")
+    def __call__(self, update: Update) -> None:
+        match update:
+            case PhaseChanged(phase=phase):
+                self.progress.update(self.task, phase=phase)
+            case TrialFinished(result=result):
+                self.outcomes[result.result] += 1
+                if result.qa == "fail":
+                    self.outcomes["qa fail"] += 1
+                text = "  ".join(f"{k} {v}" for k, v in sorted(self.outcomes.items()))
+                self.progress.update(self.task, advance=1 if result.good else 0, outcomes=text)
+            case Notice(text=text, level="warning" | "error" as level):
+                self.progress.console.print(f"[yellow]{level}:[/] {escape(text)}")
 
 
 def summary_table(results: list[TrialResult]) -> Table:

@@ -13,7 +13,10 @@ from rig.errors import RecordingError
 
 
 class TrialRecording:
-    """Starts the recorder of one attempt; `finish` turns it into a TrialResult."""
+    """The recorder of one attempt (a context manager); `finish` turns it into a TrialResult.
+
+    A block that raises before `finish` aborts the recording (`TrialRecorder`'s abort path).
+    """
 
     def __init__(self, rig, path, metadata: dict[str, str], rig_text: str, block: bool) -> None:
         self.rig = rig
@@ -28,16 +31,25 @@ class TrialRecording:
             chunk_size=cfg.chunk_size,
             fsync_interval_s=cfg.fsync_interval_s,
             block_when_full=block,
-        ).start()
+        )
         self.sink = RecordingSink(self.recorder)
         self.start_ns = rig.clock.now_ns()
         self._unsubscribe: list = []
         self._counters_at_start = device_counters(rig)
 
-    def subscribe(self) -> None:
+    def __enter__(self) -> "TrialRecording":
+        self.recorder.__enter__()
+        return self
+
+    def __exit__(self, exc_type: object, exc: BaseException | None, tb: object) -> None:
+        self.unsubscribe()
+        self.recorder.__exit__(exc_type, exc, tb)
+
+    def subscribe(self, *others) -> None:
+        """Feed the recorder and the tally (and `others`) from every stream, from now."""
         self.start_ns = self.rig.clock.now_ns()
         for s in self.rig.streams:
-            self._unsubscribe += [s.subscribe(self.sink), s.subscribe(self.tally)]
+            self._unsubscribe += [s.subscribe(c) for c in (self.sink, self.tally, *others)]
 
     def unsubscribe(self) -> None:
         for u in self._unsubscribe:
@@ -154,7 +166,7 @@ def device_counters(rig) -> dict[str, int]:
 
 
 def trial_metadata(
-    trial, attempt: int, supersedes: str, protocol: str, session, seed: int, specimen_id: str
+    trial, attempt: int, supersedes: str, protocol: str, session, specimen_id: str
 ) -> dict[str, str]:
     """The `trial` metadata record: the drawn pull, the specimen, which file it replaces."""
     meta = {
@@ -162,8 +174,8 @@ def trial_metadata(
         "attempt": str(attempt),
         "supersedes": supersedes,
         "protocol": protocol,
-        "session_uid": session.record["uid"],
-        "seed": str(seed),
+        "session_uid": session.record.uid,
+        "seed": str(session.record.seed),
         "specimen_id": specimen_id,
         "planner": trial.pull_trajectory.planner,
         "start_pose": ",".join(f"{v:g}" for v in trial.pull_trajectory.start.as_list()),

@@ -5,9 +5,6 @@ from dataclasses import dataclass, field
 from acquisition import RecorderStats
 from rig.errors import RigError
 
-# answers to the runner's questions after a stop or a failed quality gate
-CHOICES = ("rerun", "next", "end")
-
 
 class RunStopped(RigError):
     """The run was stopped on request (operator, Ctrl-C, SIGTERM)."""

@@ -9,8 +9,8 @@ import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from acquisition import Session, recover_partial
-from acquisition.session import parse_trial_name
+from acquisition import Session
+from acquisition.recovery import recover_trials
 
 
 @dataclass
@@ -30,23 +30,7 @@ def plan_resume(session: Session, n: int) -> ResumePlan:
     finished with the same sha256 and without a failed quality gate.
     """
     journal = session.journal
-    recovered = []
-    for partial in session.partials():
-        target = partial.with_name(partial.name.removesuffix(".mcap.partial") + ".recovered.mcap")
-        if target.exists():
-            continue
-        out, count = recover_partial(partial, target)
-        index, attempt, _ = parse_trial_name(partial.name)
-        journal.append(
-            "trial_recovered",
-            trial=index,
-            attempt=attempt,
-            partial=partial.name,
-            file=out.name,
-            messages=count,
-            status="crashed",
-        )
-        recovered.append(partial.name)
+    recovered = [r.partial.name for r in recover_trials(session) if not r.earlier]
     last_word = {}
     for entry in journal.entries():
         if entry["kind"] in ("trial_finished", "trial_aborted") and entry.get("file"):

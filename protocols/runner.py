@@ -1,100 +1,136 @@
-"""The trial runner: a plain state machine, the same for the simulated and the real rig.
+"""The trial runner: the engine that executes a protocol's plan, trial after trial.
 
-It runs in a worker thread. Other threads (the console, the headless view, signal
-handlers) talk to it only through its `request_*`, `mark`, `declare_specimen`,
-`confirm_seated` and `answer` methods, which put commands on a queue that it serves
-every 10 ms of session time. It tells observers what happens with dict updates whose
-`type` is one of: phase, trial_started, event, notice, prompt, question,
-trial_finished, session_finished, session_stopped. Observers run on the runner's
-thread and must return at once.
+It runs in a worker thread and is the same for every rig and every protocol. The plan
+says what a trial does (`protocols.context`); the runner keeps what every trial needs:
+
+- the 10 ms tick: it serves the requests other threads queued (`protocols.requests`:
+  release, stop, pause, marks, the operator's answers) and checks every device, the
+  stream watchdog and the recording (`protocols.health`);
+- the recording's lifecycle (one MCAP file per attempt, finished however it ends) and
+  the journal;
+- the session around the trials: homing, pausing, the disk check, the quality gate, the
+  questions after a stop, and the safe stop on every way out.
+
+It tells observers what happens with `protocols.updates`; observers run on the runner's
+thread and must return at once. A new step for plans goes into `TrialContext` and, if it
+needs the rig, a method here; a new request is a dataclass in `protocols.requests` and a
+case in `_serve`.
 """
 
 import queue
 import shutil
 import time
 import traceback
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 
-from acquisition import Session, TrialRecorder
-from acquisition.session import parse_trial_name
-from protocols.commands import RunnerCommands
-from protocols.health import HealthCheck, RecordingSink
+from acquisition import Session
+from protocols.context import StopRequested, TrialContext
+from protocols.health import HealthCheck
+from protocols.latest import LatestSamples
+from protocols.operator import Operator
 from protocols.recording import TrialRecording, trial_metadata
-from protocols.results import CHOICES, RunFault, RunStopped, TrialResult, describe
+from protocols.registry import RegisteredProtocol
+from protocols.requests import (
+    Answer,
+    Choice,
+    ConfirmSeated,
+    DeclareSpecimen,
+    Mark,
+    Pause,
+    Release,
+    Request,
+    Resume,
+    RunnerRequests,
+    Stop,
+)
+from protocols.results import RunFault, RunStopped, TrialResult, describe
 from protocols.schedule import Schedule, ScheduledTrial
-from protocols.spec import TrialSpec
+from protocols.updates import (
+    EventHappened,
+    Level,
+    Notice,
+    PhaseChanged,
+    Prompt,
+    Question,
+    SessionFinished,
+    SessionStopped,
+    TrialFinished,
+    TrialStarted,
+    Update,
+)
 from rig.assembly import Rig
 from rig.errors import RigError
 from rig.samples import Event, Sample
+from trajectories import Pose, Trajectory, plan_line
 
 TICK_NS = 10_000_000
 IDLE_POLL_S = 0.05  # how often a runner on unpaced virtual time looks for a person's answer
+AT_POSE_MM = 0.5  # the arm is where a motion left it if it is this close
+
+Observer = Callable[[Update], None]
 
 __all__ = ["RunFault", "RunStopped", "TrialResult", "TrialRunner"]
 
 
-class _Stop(Exception):
-    """A stop command, raised out of the tick that served it."""
+class TrialRunner(RunnerRequests):
+    """Runs a schedule's trials on a connected rig with one protocol, one file per attempt.
 
-    def __init__(self, reason: str, ask: bool) -> None:
-        super().__init__(reason)
-        self.reason, self.ask = reason, ask
-
-
-class TrialRunner(RunnerCommands):
-    """Runs a schedule's trials on a connected rig, one MCAP file per attempt.
-
-    `trials` are the indices still to run (all of them by default). With `interactive`
-    (a console is attached) a stop or a failed quality gate asks the operator whether to
-    re-run, go on or end; otherwise a stop ends the run and a failed gate is journalled.
-    With `auto_release`, the simulated operator presses release; with `confirm_seating`
-    (default: no simulated operator, i.e. the real rig) each trial waits for a person to
-    seat the tomato and confirm.
+    `trials` are the indices still to run (all of them by default). The `operator`
+    seats each tomato; if it answers questions, a stop or a failed quality gate asks
+    it whether to re-run, go on or end, otherwise a stop ends the run and a failed gate
+    is journalled for `--resume`.
     """
 
     def __init__(
         self,
         rig: Rig,
-        spec: TrialSpec,
+        protocol: RegisteredProtocol,
         schedule: Schedule,
         session: Session,
-        observers=(),
+        operator: Operator,
+        observers: Iterable[Observer] = (),
         trials: list[int] | None = None,
-        interactive: bool = False,
-        auto_release: bool = True,
-        confirm_seating: bool | None = None,
     ) -> None:
+        super().__init__()
         self.rig = rig
-        self.spec = spec
+        self.protocol = protocol
+        self.spec = protocol.spec
         self.schedule = schedule
         self.session = session
-        self.observers = list(observers)
+        self.operator = operator
+        self.observers: list[Observer] = list(observers)
         self.trials = list(trials) if trials is not None else [t.index for t in schedule.trials]
-        self.interactive = interactive
-        self.confirm_seating = rig.person is None if confirm_seating is None else confirm_seating
         self.results: list[TrialResult] = []
         self.phase = "idle"
         self.trial_index = 0
         self.qa = rig.config.qa
-        RunnerCommands.__init__(self)
         self._health = HealthCheck(rig, self.qa.stall_timeout_s)
         # unpaced virtual time: waiting for a person must not spin the simulated world
         self._virtual = not rig.clock.runs_by_itself
-        self._recorder: TrialRecorder | None = None
-        self._sink: RecordingSink | None = None
+        self._recording: TrialRecording | None = None
+        self._latest = LatestSamples()
         self._release_ns: int | None = None
-        self._trial_start_ns = 0
         self._pause_requested = False
-        self._answer: str | None = None
+        self._answer: Choice | None = None
         self._seated = False
         self._specimen_id = ""
         self._notes: list[str] = []
-        if auto_release and rig.person is not None:
-            rig.person.press_release = self.request_release
+        operator.attach(self)
+
+    @property
+    def interactive(self) -> bool:
+        """Whether someone answers the runner's questions (the console's person)."""
+        return self.operator.answers_questions
+
+    @property
+    def recording_now(self) -> bool:
+        return self._recording is not None
 
     def live_dropped(self) -> dict[str, int]:
         """Drops of the trial now recording, per topic (empty between trials)."""
-        recorder = self._recorder
-        return recorder.dropped if recorder is not None else {}
+        recording = self._recording
+        return recording.recorder.dropped if recording is not None else {}
 
     # --- the run ---------------------------------------------------------------------
 
@@ -102,49 +138,66 @@ class TrialRunner(RunnerCommands):
         """Run every remaining trial; the rig is left stopped and safe however this ends."""
         try:
             try:
-                self._home()
+                self.go_home(announce=True)
                 pending = list(self.trials)
                 while pending:
                     if self._attempt(pending[0]) == "next":
                         pending.pop(0)
-            except _Stop as stop:  # a stop between trials that nobody is asked about
+            except StopRequested as stop:  # a stop between trials that nobody is asked about
                 raise RunStopped(stop.reason) from None
             self.session.journal.append("session_finished", trials=len(self.results))
-            self._notify(type="session_finished", results=self.results)
+            self._notify(SessionFinished(self.results))
             return self.results
         except BaseException as e:
-            problems = self.rig.safe_stop()
-            reason = str(e) if isinstance(e, RigError) else describe(e)
-            entry = {
-                "trial": self.trial_index,
-                "reason": reason,
-                "safe_stop_problems": problems,
-                "resume": f"rig run --resume {self.session.path}",
-            }
-            cause = e.__cause__ if isinstance(e, RunFault) and e.__cause__ is not None else e
-            if not isinstance(cause, RigError):  # a bug, not a fault we know: keep its trace
-                entry["traceback"] = "".join(traceback.format_exception(cause))
-            self._journal_best_effort("session_stopped", **entry)
-            stopped = isinstance(e, RunStopped)
-            self._notify(type="session_stopped", reason=reason, fault=not stopped)
+            self._stopped(e)
             if isinstance(e, Exception) and not isinstance(e, RunStopped | RunFault):
-                raise RunFault(reason) from e
+                raise RunFault(describe(e)) from e
             raise
         finally:
             self.phase = "idle"
+
+    def _stopped(self, e: BaseException) -> None:
+        """Stop safely and journal why the run ended early."""
+        problems = self.rig.safe_stop()
+        reason = str(e) if isinstance(e, RigError) else describe(e)
+        entry: dict[str, object] = {
+            "trial": self.trial_index,
+            "reason": reason,
+            "safe_stop_problems": problems,
+            "resume": f"rig run --resume {self.session.path}",
+        }
+        cause = e.__cause__ if isinstance(e, RunFault) and e.__cause__ is not None else e
+        if not isinstance(cause, RigError):  # a bug, not a fault we know: keep its trace
+            entry["traceback"] = "".join(traceback.format_exception(cause))
+        self._journal_best_effort("session_stopped", **entry)
+        self._notify(SessionStopped(reason, fault=not isinstance(e, RunStopped)))
 
     def _attempt(self, index: int) -> str:
         """One attempt at trial `index`; returns `rerun` or `next` (`end` raises)."""
         try:
             self._between_trials()
-            result = self._run_trial(self.schedule.trials[index - 1])
-            return self._after_trial(result)
-        except _Stop as stop:
+            context = self._new_context(self.schedule.trials[index - 1])
+            self.spec.plan(context)
+            if context.result is None:
+                raise RunFault(
+                    f"the {self.spec.name} protocol's plan ended trial {index} without "
+                    "recording it: a plan records its trial in `with trial.recording():`"
+                )
+            self.wait_while_moving()
+            self.operator.unseat()
+            return self._after_trial(context.result)
+        except StopRequested as stop:
             return self._after_stop(stop, index)
+
+    def _new_context(self, trial: ScheduledTrial) -> TrialContext:
+        self.trial_index = trial.index
+        self._release_ns, self._notes = None, []
+        self.go_home()  # a plan that did not return home left the arm elsewhere
+        return TrialContext(self, trial, self.session.next_attempt(trial.index))
 
     def _between_trials(self) -> None:
         if self._pause_requested:
-            self._set_phase("paused")
+            self.set_phase("paused")
             self.session.journal.append("paused", after_trial=self.trial_index)
             self._idle_until(lambda: not self._pause_requested)
             self.session.journal.append("resumed")
@@ -163,11 +216,10 @@ class TrialRunner(RunnerCommands):
             "rerun_offered", trial=result.index, file=result.file, reason=result.qa_reason
         )
         if not self.interactive:
-            self._notify(
-                type="notice",
-                level="warning",
-                text=f"trial {result.index} failed QA ({result.qa_reason}); `rig run --resume "
+            self._say(
+                f"trial {result.index} failed QA ({result.qa_reason}); `rig run --resume "
                 f"{self.session.path}` re-runs it",
+                "warning",
             )
             return "next"
         choice = self._ask("qa_review", result.index, f"QA failed: {result.qa_reason}")
@@ -175,7 +227,7 @@ class TrialRunner(RunnerCommands):
             raise RunStopped(f"the operator ended the session after trial {result.index}")
         return choice
 
-    def _after_stop(self, stop: _Stop, index: int) -> str:
+    def _after_stop(self, stop: StopRequested, index: int) -> str:
         while True:
             if not (stop.ask and self.interactive):
                 raise RunStopped(stop.reason)
@@ -183,217 +235,141 @@ class TrialRunner(RunnerCommands):
                 choice = self._ask("stopped", index, stop.reason)
                 if choice == "end":
                     raise RunStopped(f"{stop.reason}; the operator ended the session")
-                if self.rig.person is not None:
-                    self.rig.person.unseat()
-                self._home()  # from wherever the stop left the arm
+                self.operator.unseat()
+                self.go_home(announce=True)  # from wherever the stop left the arm
                 return choice
-            except _Stop as again:
+            except StopRequested as again:
                 stop = again
 
-    def _ask(self, kind: str, index: int, reason: str) -> str:
+    def _ask(self, kind, index: int, reason: str) -> Choice:
         self._answer = None
-        self._set_phase(kind)
-        self._notify(type="question", kind=kind, trial=index, reason=reason, choices=CHOICES)
+        self.set_phase(kind)
+        self._notify(Question(kind, index, reason))
         self._idle_until(lambda: self._answer is not None)
-        choice = self._answer
+        choice: Choice = self._answer or "end"  # set: _idle_until returned because of it
         self.session.journal.append(
             "operator_decision", trial=index, question=kind, reason=reason, choice=choice
         )
         return choice
 
-    def _home(self) -> None:
-        self._set_phase("homing")
+    # --- what the trial context asks for ---------------------------------------------
+
+    def go_home(self, planned: Trajectory | None = None, announce: bool = False) -> None:
+        """Move home: along `planned` if the arm is at its start, else a checked line."""
         home = self.rig.config.motion.home.to_pose()
         pose = self.rig.arm.pose()
-        if (
-            max(abs(a - b) for a, b in zip(pose.as_list()[:3], home.as_list()[:3], strict=True))
-            > 0.5
-        ):
-            from trajectories import plan_line
-
+        if announce:
+            self.set_phase("homing")
+        if planned is not None and _distance_mm(pose, planned.start) <= AT_POSE_MM:
+            self._move(planned)
+        elif _distance_mm(pose, home) > AT_POSE_MM:
+            if not announce:
+                self.set_phase("homing")
             cfg = self.rig.config.motion
             self._move(plan_line(pose, home, cfg.return_speed_mm_s, cfg.return_acceleration_mm_s2))
 
-    def _seat(self, trial: ScheduledTrial) -> None:
-        self._set_phase("seating")
-        if self.confirm_seating:
-            self._seated = False
-            self._notify(
-                type="prompt", kind="seat", trial=trial.index, specimen_id=self._specimen_id
-            )
-            self._idle_until(lambda: self._seated)
-            self.session.journal.append("seated", trial=trial.index, specimen_id=self._specimen_id)
-        if self.rig.person is not None:
-            self.rig.person.seat(trial.index, self.spec.string_on_magnet)
+    def seat(self, trial: ScheduledTrial) -> None:
+        """The operator seats the tomato; the magnet holds whatever hangs from it."""
+        self.set_phase("seating")
+        self.operator.seat(trial.index, self.spec.mount, lambda: self._confirm_seated(trial))
+        self.rig.magnet.engage()
 
-    def _run_trial(self, trial: ScheduledTrial) -> TrialResult:
-        rig, timing, journal = self.rig, self.rig.config.trial, self.session.journal
-        self.trial_index = trial.index
-        self._release_ns, self._notes = None, []
+    def _confirm_seated(self, trial: ScheduledTrial) -> None:
+        self._seated = False
+        self._notify(Prompt("seat", trial.index, self._specimen_id))
+        self._idle_until(lambda: self._seated)
+        self.session.journal.append("seated", trial=trial.index, specimen_id=self._specimen_id)
+
+    @contextmanager
+    def record(self, context: TrialContext) -> Iterator[None]:
+        """Record one attempt; finish its file and journal it however the block ends."""
+        rig, trial, attempt = self.rig, context.trial, context.attempt
         previous = self.session.latest_attempt(trial.index)
-        path = self.session.next_trial_path(trial.index)
-        attempt = parse_trial_name(path.name)[1]
         supersedes = previous.path.name if previous else ""
-        self._seat(trial)
-        rig.magnet.engage()
-        rec = TrialRecording(
-            rig,
-            path,
-            trial_metadata(
-                trial,
+        path = self.session.next_trial_path(trial.index)
+        metadata = trial_metadata(
+            trial, attempt, supersedes, self.spec.name, self.session, self._specimen_id
+        )
+        rec = TrialRecording(rig, path, metadata, self.session.record.rig_text, self._virtual)
+        # anything that fails before the file is finished aborts the recording (kept on disk)
+        with rec:
+            try:
+                self._recording = rec
+                self._started(context, rec, supersedes)
+                status, reason, stop, fault = "complete", "", None, None
+                try:
+                    self.event("recording_started", {"trial": trial.index, "attempt": attempt})
+                    yield
+                    self.event("recording_stopped")
+                except StopRequested as e:  # the request already stopped the arm, outputs safe
+                    status, reason, stop = "aborted", e.reason, e
+                except Exception as e:  # a device, the recording, a watchdog or the plan failed
+                    rig.safe_stop()
+                    status, reason, fault = "aborted", describe(e), e
+                finally:
+                    self._health.unwatch()
+                    rec.unsubscribe()
+                    self._latest.clear()
+                if status == "aborted":
+                    self.event("trial_aborted", {"reason": reason, "fault": fault is not None})
+            finally:
+                self._recording = None
+            result, error = rec.finish(
+                trial.index,
                 attempt,
-                supersedes,
-                self.spec.name,
-                self.session,
-                self.schedule.seed,
+                status,
+                reason,
+                self.qa,
+                self._release_ns,
+                self._notes,
                 self._specimen_id,
-            ),
-            self.session.record.get("rig_text", ""),
-            block=self._virtual,
-        )
-        self._recorder, self._sink = rec.recorder, rec.sink
-        journal.append(
-            "trial_started",
-            trial=trial.index,
-            attempt=attempt,
-            file=rec.recorder.partial_path.name,
-            supersedes=supersedes,
-            specimen_id=self._specimen_id,
-            session_time_ns=rig.clock.now_ns(),
-        )
-        self._notify(
-            type="trial_started",
-            trial=trial.index,
-            attempt=attempt,
-            total=len(self.schedule.trials),
-            file=path.name,
-            pull=trial.pull.as_dict(),
-            duration_s=trial.pull_trajectory.duration_s,
-            specimen_id=self._specimen_id,
-        )
-        rec.subscribe()
-        self._health.watch(rec.tally, rec.sink, rec.start_ns)
-        status, reason, stop, fault = "complete", "", None, None
-        try:
-            self._event("recording_started", trial=trial.index, attempt=attempt)
-            self._set_phase("closing")
-            rig.valve.engage()
-            self._event("gripper_closed")
-            self._wait(timing.close_s)
-            self._set_phase("pulling")
-            self._event("pull_started", speed_mm_s=trial.pull.speed_mm_s)
-            self._move(trial.pull_trajectory)
-            self._event("pull_finished")
-            self._set_phase("post_roll")
-            self._wait(timing.post_roll_s)
-            self._event("recording_stopped")
-        except _Stop as e:  # the stop command already stopped the arm and made outputs safe
-            status, reason, stop = "aborted", e.reason, e
-        except Exception as e:  # a device, the recording or a watchdog failed
-            rig.safe_stop()
-            status, reason, fault = "aborted", describe(e), e
-        finally:
-            self._health.unwatch()
-            rec.unsubscribe()
-        if status == "aborted":
-            self._event("trial_aborted", reason=reason, fault=fault is not None)
-        self._recorder = self._sink = None
-        result, error = rec.finish(
-            trial.index,
-            attempt,
-            status,
-            reason,
-            self.qa,
-            self._release_ns,
-            self._notes,
-            self._specimen_id,
-        )
+            )
+        context.result = result
         if error is not None and fault is None:
             rig.safe_stop()
             fault = error
-        self.results.append(result)
-        entry = rec.journal_entry(result, supersedes)
-        if fault is not None:
-            self._journal_best_effort("trial_aborted", fault=True, **entry)
-        else:
-            kind = "trial_finished" if result.status == "complete" else "trial_aborted"
-            journal.append(kind, **entry)
-        self._notify(type="trial_finished", trial=trial.index, result=result)
+        self._finished(result, rec.journal_entry(result, supersedes), fault is not None)
         if fault is not None:
             raise RunFault(f"trial {trial.index}: {result.reason}") from fault
         if stop is not None:
             raise stop
-        self._set_phase("returning")
-        rig.valve.release()
-        self._wait(timing.open_s)
-        self._move(trial.return_trajectory)
-        if rig.person is not None:
-            rig.person.unseat()
-        return result
 
-    # --- steps -----------------------------------------------------------------------
-
-    def _move(self, trajectory) -> None:
-        self.rig.arm.move(trajectory)
-        while self.rig.arm.is_moving:
-            self._tick()
-
-    def _wait(self, seconds: float) -> None:
-        end = self.rig.clock.now_ns() + int(seconds * 1e9)
-        while self.rig.clock.now_ns() < end:
-            self._tick(end)
-
-    def _tick(self, until_ns: int | None = None) -> None:
-        clock = self.rig.clock
-        target = clock.now_ns() + TICK_NS
-        clock.sleep_until(target if until_ns is None else min(target, until_ns))
-        while True:
-            try:
-                command = self._commands.get_nowait()
-            except queue.Empty:
-                break
-            self._serve(*command)
-        self._health(clock.now_ns())
-
-    def _idle_until(self, done) -> None:
-        """Serve commands until `done()`; on unpaced virtual time the world holds still."""
-        while not done():
-            if not self._virtual:
-                self._tick()
-                continue
-            try:
-                command = self._commands.get(timeout=IDLE_POLL_S)
-            except queue.Empty:
-                continue
-            self._serve(*command)
-
-    def _serve(self, command: str, *args) -> None:
-        if command == "stop":
-            reason, ask = args
-            self.rig.arm.stop()
-            self.rig.safe_stop()
-            raise _Stop(reason, ask)
-        if command == "release":
-            self._release(*args)
-        elif command == "pause":
-            self._pause_requested = True
-            self._notify(type="notice", text="pausing after this trial; p again to go on")
-        elif command == "resume":
-            self._pause_requested = False
-        elif command == "mark":
-            self._mark(*args)
-        elif command == "specimen":
-            self._specimen_id = str(args[0]).strip()
-            self.session.journal.append(
-                "specimen_declared", specimen_id=self._specimen_id, after_trial=self.trial_index
+    def _started(self, context: TrialContext, rec: TrialRecording, supersedes: str) -> None:
+        trial = context.trial
+        self.session.journal.append(
+            "trial_started",
+            trial=trial.index,
+            attempt=context.attempt,
+            file=rec.recorder.partial_path.name,
+            supersedes=supersedes,
+            specimen_id=self._specimen_id,
+            session_time_ns=self.rig.clock.now_ns(),
+        )
+        self._notify(
+            TrialStarted(
+                trial.index,
+                context.attempt,
+                len(self.schedule.trials),
+                rec.recorder.path.name,
+                trial.pull.as_dict(),
+                trial.pull_trajectory.duration_s,
+                self._specimen_id,
             )
-            self._notify(type="notice", text=f"tomato {self._specimen_id!r} from the next trial on")
-        elif command == "seated":
-            self._seated = True
-        elif command == "answer" and args[0] in CHOICES:
-            self._answer = args[0]
+        )
+        rec.subscribe(self._latest)
+        self._health.watch(rec.tally, rec.sink, rec.start_ns)
 
-    def _release(self, source: str, requested_ns: int) -> None:
+    def _finished(self, result: TrialResult, entry: dict, fault: bool) -> None:
+        self.results.append(result)
+        if fault:
+            self._journal_best_effort("trial_aborted", fault=True, **entry)
+        else:
+            kind = "trial_finished" if result.status == "complete" else "trial_aborted"
+            self.session.journal.append(kind, **entry)
+        self._notify(TrialFinished(result.index, result))
+
+    def release(self, source: str, requested_ns: int | None = None) -> None:
+        """Fire the release magnet, if this protocol has one and the arm is pulling."""
         refused = None
         if not self.spec.release_allowed:
             refused = (
@@ -404,17 +380,18 @@ class TrialRunner(RunnerCommands):
         elif self._release_ns is not None:
             refused = "the release has already fired in this trial"
         if refused is not None:
-            self._event("release_refused", source=source, reason=refused)
-            if self._sink is None:  # no trial file to hold it: the journal keeps the press
+            self.event("release_refused", {"source": source, "reason": refused})
+            if not self.recording_now:  # no trial file to hold it: the journal keeps the press
                 self.session.journal.append(
                     "release_refused", trial=self.trial_index, source=source, reason=refused
                 )
             return
         self.rig.magnet.release()
         self._release_ns = self.rig.clock.now_ns()
-        latency_ms = round((time.monotonic_ns() - requested_ns) / 1e6, 3)
+        requested = requested_ns if requested_ns is not None else time.monotonic_ns()
+        latency_ms = round((time.monotonic_ns() - requested) / 1e6, 3)
         # the latency is wall time: journal only, so the recorded bytes stay reproducible
-        self._event("release_fired", source=source, notify={"latency_ms": latency_ms})
+        self.event("release_fired", {"source": source}, latency_ms=latency_ms)
         self.session.journal.append(
             "release_fired",
             trial=self.trial_index,
@@ -423,14 +400,95 @@ class TrialRunner(RunnerCommands):
             latency_ms=latency_ms,
         )
 
+    def latest(self, topic: str) -> Sample | None:
+        return self._latest.get(topic)
+
+    # --- time ------------------------------------------------------------------------
+
+    def wait(self, seconds: float) -> None:
+        end = self.rig.clock.now_ns() + int(seconds * 1e9)
+        while self.rig.clock.now_ns() < end:
+            self._tick(end)
+
+    def wait_until(self, condition: Callable[[], bool], timeout_s: float) -> bool:
+        end = self.rig.clock.now_ns() + int(timeout_s * 1e9)
+        while not condition():
+            if self.rig.clock.now_ns() >= end:
+                return False
+            self._tick(end)
+        return True
+
+    def wait_while_moving(self, until: Callable[[], bool] | None = None) -> bool:
+        while self.rig.arm.is_moving:
+            if until is not None and until():
+                return True
+            self._tick()
+        return False
+
+    def _move(self, trajectory: Trajectory) -> None:
+        self.rig.arm.move(trajectory)
+        self.wait_while_moving()
+
+    def _tick(self, until_ns: int | None = None) -> None:
+        clock = self.rig.clock
+        target = clock.now_ns() + TICK_NS
+        clock.sleep_until(target if until_ns is None else min(target, until_ns))
+        while True:
+            try:
+                request = self._requests.get_nowait()
+            except queue.Empty:
+                break
+            self._serve(request)
+        self._health(clock.now_ns())
+
+    def _idle_until(self, done: Callable[[], bool]) -> None:
+        """Serve requests until `done()`; on unpaced virtual time the world holds still."""
+        while not done():
+            if not self._virtual:
+                self._tick()
+                continue
+            try:
+                request = self._requests.get(timeout=IDLE_POLL_S)
+            except queue.Empty:
+                continue
+            self._serve(request)
+
+    def _serve(self, request: Request) -> None:
+        match request:
+            case Stop(reason, ask):
+                self.rig.arm.stop()
+                self.rig.safe_stop()
+                raise StopRequested(reason, ask)
+            case Release(source, requested_ns):
+                self.release(source, requested_ns)
+            case Pause():
+                self._pause_requested = True
+                self._say("pausing after this trial; p again to go on")
+            case Resume():
+                self._pause_requested = False
+            case Mark(note, source):
+                self._mark(note, source)
+            case DeclareSpecimen(specimen_id):
+                self._specimen_id = specimen_id.strip()
+                self.session.journal.append(
+                    "specimen_declared",
+                    specimen_id=self._specimen_id,
+                    after_trial=self.trial_index,
+                )
+                self._say(f"tomato {self._specimen_id!r} from the next trial on")
+            case ConfirmSeated():
+                self._seated = True
+            case Answer(choice):
+                self._answer = choice
+
     def _mark(self, note: str, source: str) -> None:
         note = " ".join(str(note).split())[:200]
         if not note:
             return
-        recording = self._sink is not None
+        recording = self.recording_now
         if recording:
             self._notes.append(note)
-        self._event("mark", source=source, note=note)
+        self.event("mark", {"source": source, "note": note})
         self.session.journal.append(
             "mark",
             trial=self.trial_index,
@@ -441,34 +499,43 @@ class TrialRunner(RunnerCommands):
 
     # --- reporting -------------------------------------------------------------------
 
-    def _event(self, kind: str, notify: dict | None = None, **detail) -> None:
+    def event(
+        self,
+        kind: str,
+        detail: dict[str, str | float | int | bool] | None = None,
+        latency_ms: float | None = None,
+    ) -> None:
+        """Put an event on /events (while recording) and tell the observers."""
         t = self.rig.clock.now_ns()
+        detail = dict(detail or {})
         source = str(detail.pop("source", "runner"))
-        if self._sink is not None:
-            self._sink(Sample("/events", t, t, Event(kind=kind, detail=detail, source=source)))
+        recording = self._recording
+        if recording is not None:
+            recording.sink(Sample("/events", t, t, Event(kind=kind, detail=detail, source=source)))
         self._notify(
-            type="event",
-            kind=kind,
-            source=source,
-            detail=detail,
-            trial=self.trial_index,
-            recorded=self._sink is not None,
-            **(notify or {}),
+            EventHappened(self.trial_index, kind, source, detail, recording is not None, latency_ms)
         )
 
-    def _set_phase(self, phase: str) -> None:
+    def set_phase(self, phase: str) -> None:
         self.phase = phase
-        if self._recorder is not None:
-            self._recorder.flush()
-        self._notify(type="phase", trial=self.trial_index, phase=phase)
+        if self._recording is not None:
+            self._recording.recorder.flush()
+        self._notify(PhaseChanged(self.trial_index, phase))
 
-    def _notify(self, **update) -> None:
+    def _say(self, text: str, level: Level = "information") -> None:
+        self._notify(Notice(text, level))
+
+    def _notify(self, update: Update) -> None:
         for observer in self.observers:
             observer(update)
 
-    def _journal_best_effort(self, kind: str, **fields) -> None:
+    def _journal_best_effort(self, kind: str, **fields: object) -> None:
         """Journal on the way out of a fault: a full disk must not hide the first error."""
         try:
             self.session.journal.append(kind, **fields)
         except OSError as e:
-            self._notify(type="notice", level="error", text=f"could not write the journal: {e}")
+            self._say(f"could not write the journal: {e}", "error")
+
+
+def _distance_mm(a: Pose, b: Pose) -> float:
+    return max(abs(p - q) for p, q in zip(a.as_list()[:3], b.as_list()[:3], strict=True))

@@ -4,6 +4,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from acquisition import PlannedTrial
 from rig.config import RigConfig
 from rig.safety import motion_check
 from trajectories import PullParameters, Trajectory, draw_pulls, plan_line, pull_target
@@ -25,20 +26,18 @@ class ScheduledTrial:
     return_trajectory: Trajectory = field(repr=False)
     specimen: dict | None = None
 
-    def as_record(self) -> dict:
+    def as_record(self) -> PlannedTrial:
         t = self.pull_trajectory
-        record = {
-            "index": self.index,
-            "pull": self.pull.as_dict(),
-            "target": t.end.as_list(),
-            "duration_s": round(t.duration_s, 4),
-            "peak_speed_mm_s": round(t.peak_speed_mm_s, 4),
-            "peak_acceleration_mm_s2": round(t.peak_acceleration_mm_s2, 3),
-            "planner": t.planner,
-        }
-        if self.specimen is not None:
-            record["specimen"] = self.specimen
-        return record
+        return PlannedTrial(
+            index=self.index,
+            pull=self.pull.as_dict(),
+            target=t.end.as_list(),
+            duration_s=round(t.duration_s, 4),
+            peak_speed_mm_s=round(t.peak_speed_mm_s, 4),
+            peak_acceleration_mm_s2=round(t.peak_acceleration_mm_s2, 3),
+            planner=t.planner,
+            specimen=self.specimen,
+        )
 
 
 @dataclass(frozen=True)
@@ -47,7 +46,7 @@ class Schedule:
     seed: int
     trials: list[ScheduledTrial]
 
-    def as_record(self) -> list[dict]:
+    def as_record(self) -> list[PlannedTrial]:
         return [t.as_record() for t in self.trials]
 
 

@@ -1,48 +1,49 @@
-"""What each protocol does with the string, and whether a release belongs to it."""
+"""A protocol: its name, its plan for one trial, and what it needs of the rig and the person.
 
+A lab adds one by writing a plan (a function over a `TrialContext`) and a `TrialSpec`
+that names it, and registering the spec under the `rig.protocols` entry-point group of
+its own package (`docs/protocols.md` shows a complete example). The suite's own `slip`
+and `pick` are registered the same way.
+"""
+
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
 
-from rig.errors import ConfigError
+if TYPE_CHECKING:
+    from protocols.context import TrialContext
+
+# where the person ties the string each trial: a fixed point on the stand, or the
+# electromagnetic quick release that the operator (or the plan) fires
+Mount = Literal["fixed_point", "magnet"]
+Plan = Callable[["TrialContext"], None]
 
 
 @dataclass(frozen=True)
 class TrialSpec:
-    """One protocol's trial plan."""
+    """One protocol.
+
+    Attributes:
+        name: what `rig run --protocol` takes and `session.json` records.
+        summary: one line for `rig protocols`.
+        plan: runs one trial (`TrialContext` offers every step it may take).
+        mount: where the string is tied; only a protocol on the `magnet` has a release.
+        operator_steps: what a person does at the real rig each trial; a protocol that
+            lists any refuses to run headless on the real rig.
+    """
 
     name: str
     summary: str
-    string_on_magnet: bool  # the string hangs from the release magnet, not a fixed point
-    release_allowed: bool
-    # what a person does at the real rig each trial; the simulated operator does it in sim
+    plan: Plan
+    mount: Mount = "fixed_point"
     operator_steps: tuple[str, ...] = ("seat the tomato",)
+
+    @property
+    def release_allowed(self) -> bool:
+        """Whether the release magnet may fire in this protocol's trials."""
+        return self.mount == "magnet"
 
     @property
     def needs_person(self) -> bool:
         """Whether the real rig needs someone at the console for this protocol."""
         return bool(self.operator_steps)
-
-
-PROTOCOLS = {
-    "slip": TrialSpec(
-        "slip",
-        "string on the fixed point: the pull makes the fruit slip and, mostly, fail",
-        string_on_magnet=False,
-        release_allowed=False,
-    ),
-    "pick": TrialSpec(
-        "pick",
-        "string on the release magnet: the operator releases when tension is high",
-        string_on_magnet=True,
-        release_allowed=True,
-        operator_steps=("seat the tomato", "fire the release"),
-    ),
-}
-
-
-def get_protocol(name: str) -> TrialSpec:
-    """The protocol called `name`; a ConfigError lists the known ones otherwise."""
-    try:
-        return PROTOCOLS[name]
-    except KeyError:
-        known = ", ".join(sorted(PROTOCOLS))
-        raise ConfigError(f"unknown protocol {name!r}; known protocols: {known}") from None

@@ -6,6 +6,7 @@ problem in a file is reported at once, with its key path and a hint.
 
 import difflib
 import tomllib
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
@@ -306,17 +307,36 @@ class RigConfig(_Section):
         )
 
 
-def load_rig(path: str | Path | None) -> tuple[RigConfig, str]:
-    """Read a rig file (None: the built-in simulated rig); return it and where it came from."""
+@dataclass(frozen=True)
+class RigFile:
+    """A rig file: what it says, where it came from, and its text as read (for the record)."""
+
+    config: RigConfig
+    source: str
+    text: str
+
+    def simulated(self) -> "RigFile":
+        """The same rig file with every device simulated (its motion and limits stay)."""
+        return RigFile(self.config.simulated(), self.source, self.text)
+
+
+def read_rig(path: str | Path | None) -> RigFile:
+    """Read a rig file (None: the built-in simulated rig)."""
     if path is None:
         text = resources.files("rig").joinpath("rigs/sim.toml").read_text()
-        return parse_rig(text, BUILTIN_SIM_RIG), BUILTIN_SIM_RIG
+        return RigFile(parse_rig(text, BUILTIN_SIM_RIG), BUILTIN_SIM_RIG, text)
     path = Path(path)
     try:
         text = path.read_text()
     except OSError as e:
         raise ConfigError(f"cannot read rig file {path}: {e.strerror}") from e
-    return parse_rig(text, str(path)), str(path)
+    return RigFile(parse_rig(text, str(path)), str(path), text)
+
+
+def load_rig(path: str | Path | None) -> tuple[RigConfig, str]:
+    """Read a rig file (None: the built-in simulated rig); return it and where it came from."""
+    rig = read_rig(path)
+    return rig.config, rig.source
 
 
 def parse_rig(text: str, source: str) -> RigConfig:

@@ -142,6 +142,17 @@ def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool) -> Rig:
     )
 
 
+def draw_specimens(config: RigConfig, rng, n: int) -> list:
+    """The `n` simulated specimens (tomato, string, operator) that `rng` draws for `config`.
+
+    Drawn from the rig file's `[sim]` ranges; the wire-level simulators take them too,
+    so pass `config.simulated()` for a rig whose devices are real.
+    """
+    from rig.sim import draw_specimens as draw
+
+    return draw(rng, config.sim, n)
+
+
 def wire_simulators(
     config: RigConfig, seed: int, specimens=None, host: str = "127.0.0.2", **faults
 ):

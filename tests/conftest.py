@@ -8,20 +8,14 @@ from pathlib import Path
 
 import pytest
 
-from rig.commands.run import prepare_run
-from rig.config import load_rig
+from protocols import SessionRun, start_session
 
 
-def record_session(out: Path, protocol: str, n: int, seed: int):
-    """Run `n` trials of `protocol` on the built-in simulated rig; return the prepared run."""
-    config, source = load_rig(None)
-    prepared = prepare_run(config, source, "", protocol, n, seed, out)
-    prepared.rig.connect()
-    try:
-        prepared.runner.run()
-    finally:
-        prepared.rig.close()
-    return prepared
+def record_session(out: Path, protocol: str, n: int, seed: int) -> SessionRun:
+    """Run `n` trials of `protocol` on the built-in simulated rig; return the finished run."""
+    run = start_session(protocol, n, seed=seed, out=out)
+    run.run()
+    return run
 
 
 @pytest.fixture(scope="session")

@@ -3,8 +3,8 @@
 import threading
 from importlib import resources
 
-from rig.commands.run import prepare_run
-from rig.config import parse_rig
+from protocols import SessionRun, start_session
+from rig.config import RigFile, parse_rig
 
 # the built-in simulated rig with a 40 mm pull at ~25 mm/s: a trial takes about 3 s
 QUICK_TEXT = (
@@ -22,18 +22,14 @@ open_s = 0.1
 )
 
 
-def quick_run(out, protocol="pick", n=1, seed=3, realtime=True, interactive=True, text=None):
-    config = parse_rig(text or QUICK_TEXT, "quick test rig")
-    return prepare_run(
-        config,
-        "quick test rig",
-        text or QUICK_TEXT,
-        protocol,
-        n,
-        seed,
-        out,
-        realtime=realtime,
-        interactive=interactive,
+def quick_run(
+    out, protocol="pick", n=1, seed=3, realtime=True, interactive=True, text=None
+) -> SessionRun:
+    """A session of the quick rig, ready to run; `interactive`: a person at the console."""
+    text = text or QUICK_TEXT
+    rig = RigFile(parse_rig(text, "quick test rig"), "quick test rig", text)
+    return start_session(
+        protocol, n, rig=rig, seed=seed, out=out, realtime=realtime, console=interactive
     )
 
 

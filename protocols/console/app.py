@@ -11,6 +11,7 @@ import threading
 import time
 from collections import Counter, deque
 
+from rich.markup import escape
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
@@ -19,6 +20,18 @@ from textual.widgets import Button, Header, Input, Static
 from protocols.console import panels
 from protocols.console.live import TRACES, LiveTraces
 from protocols.console.plot import TracePlot
+from protocols.updates import (
+    EventHappened,
+    Notice,
+    PhaseChanged,
+    Prompt,
+    Question,
+    SessionFinished,
+    SessionStopped,
+    TrialFinished,
+    TrialStarted,
+    Update,
+)
 
 REDRAW_HZ = 20
 PANEL_HZ = 4
@@ -105,9 +118,9 @@ class OperatorConsole(App):
         self.results = None
         self.error: BaseException | None = None
         self.phase = "starting"
-        self.trial: dict | None = None
-        self.question: dict | None = None
-        self.prompt: dict | None = None
+        self.trial: TrialStarted | None = None
+        self.question: Question | None = None
+        self.prompt: Prompt | None = None
         self.outcomes: Counter[str] = Counter()
         self.qa_fail = 0
         self.done = len(runner.schedule.trials) - len(runner.trials)
@@ -247,56 +260,58 @@ class OperatorConsole(App):
         )
         self._show_prompt()
 
-    def _handle(self, u: dict) -> None:
-        kind = u["type"]
-        if kind == "phase":
-            if self.phase == "paused" and u["phase"] != "paused":
-                self._pause_wanted = False
-            self.phase = u["phase"]
-            if self.phase not in ("stopped", "qa_review"):
-                self.question = None
-            if self.phase != "seating":
-                self.prompt = None
-        elif kind == "trial_started":
-            self.trial, self.prompt = u, None
-        elif kind == "event":
-            self._on_event(u)
-        elif kind == "notice":
-            self._say(u["text"], u.get("level", "information"))
-        elif kind == "prompt":
-            self.prompt = u
-        elif kind == "question":
-            self.question = u
-        elif kind == "trial_finished":
-            r = u["result"]
-            self.outcomes[r.result] += 1
-            self.qa_fail += r.qa == "fail"
-            self.done += r.good
-            if r.stats is not None:
-                self._dropped = r.stats.dropped
-            qa = f", QA {r.qa}" + (f" ({r.qa_reason})" if r.qa_reason else "") if r.qa else ""
-            self._say(
-                f"trial {r.index}: {r.result}{qa}", "warning" if not r.good else "information"
-            )
-        elif kind == "session_stopped":
-            self._say(f"session stopped: {u['reason']}", "error")
-        elif kind == "session_finished":
-            self._say("session finished")
+    def _handle(self, update: Update) -> None:
+        match update:
+            case PhaseChanged(phase=phase):
+                if self.phase == "paused" and phase != "paused":
+                    self._pause_wanted = False
+                self.phase = phase
+                if phase not in ("stopped", "qa_review"):
+                    self.question = None
+                if phase != "seating":
+                    self.prompt = None
+            case TrialStarted():
+                self.trial, self.prompt = update, None
+            case EventHappened():
+                self._on_event(update)
+            case Notice(text=text, level=level):
+                self._say(text, level)
+            case Prompt():
+                self.prompt = update
+            case Question():
+                self.question = update
+            case TrialFinished(result=r):
+                self.outcomes[r.result] += 1
+                self.qa_fail += r.qa == "fail"
+                self.done += r.good
+                if r.stats is not None:
+                    self._dropped = r.stats.dropped
+                qa = f", QA {r.qa}" + (f" ({r.qa_reason})" if r.qa_reason else "") if r.qa else ""
+                self._say(
+                    f"trial {r.index}: {r.result}{qa}", "warning" if not r.good else "information"
+                )
+            case SessionStopped(reason=reason):
+                self._say(f"session stopped: {reason}", "error")
+            case SessionFinished():
+                self._say("session finished")
 
-    def _on_event(self, u: dict) -> None:
-        kind, detail = u["kind"], u["detail"]
-        if kind == "release_fired":
-            latency = u.get("latency_ms")
-            if latency is not None:
-                self.release_latencies_ms.append(latency)
-            self._say(f"RELEASE fired by {u['source']} ({latency:.1f} ms after the request)")
-        elif kind == "release_refused":
-            self._say(f"release refused: {detail['reason']}", "warning")
-        elif kind == "mark":
-            where = "on /events" if u["recorded"] else "in the journal (no trial recording)"
-            self._say(f"note {where}: {detail['note']}")
-        elif kind == "trial_aborted":
-            self._say(f"trial {u['trial']} aborted: {detail['reason']}", "error")
+    def _on_event(self, u: EventHappened) -> None:
+        detail = u.detail
+        match u.kind:
+            case "release_fired":
+                if u.latency_ms is not None:
+                    self.release_latencies_ms.append(u.latency_ms)
+                    latency = f" ({u.latency_ms:.1f} ms after the request)"
+                else:
+                    latency = ""
+                self._say(f"RELEASE fired by {u.source}{latency}")
+            case "release_refused":
+                self._say(f"release refused: {detail['reason']}", "warning")
+            case "mark":
+                where = "on /events" if u.recorded else "in the journal (no trial recording)"
+                self._say(f"note {where}: {detail['note']}")
+            case "trial_aborted":
+                self._say(f"trial {u.trial} aborted: {detail['reason']}", "error")
 
     def _say(self, text: str, severity: str = "information") -> None:
         self.message = text
@@ -307,16 +322,16 @@ class OperatorConsole(App):
         box = self._prompt_box
         alert = True
         if self.question is not None:
-            k = self.question["trial"]
+            k = self.question.trial
             text = (
-                f"[b]trial {k}: {self.question['reason']}[/]\n"
+                f"[b]trial {k}: {escape(self.question.reason)}[/]\n"
                 f"[b]a[/] re-run trial {k} (a new file)   [b]g[/] go on with the next trial   "
                 "[b]e[/] end the session (resume it later with rig run --resume)"
             )
         elif self.prompt is not None:
-            tomato = self.prompt.get("specimen_id") or "none declared (t)"
+            tomato = escape(self.prompt.specimen_id) or "none declared (t)"
             text = (
-                f"[b]Seat the tomato for trial {self.prompt['trial']}[/] between the open "
+                f"[b]Seat the tomato for trial {self.prompt.trial}[/] between the open "
                 f"fingers, then press [b]Enter[/].   tomato: {tomato}"
             )
         elif self.phase == "paused":

@@ -5,6 +5,8 @@ from collections import Counter
 from rich.table import Table
 from rich.text import Text
 
+from protocols.updates import TrialStarted
+
 PHASE_STYLE = {
     "pulling": "bold black on yellow",
     "stopped": "bold white on red",
@@ -14,7 +16,7 @@ PHASE_STYLE = {
 }
 
 
-def trial_panel(trial: dict | None, phase: str, total: int, done: int) -> Table:
+def trial_panel(trial: TrialStarted | None, phase: str, total: int, done: int) -> Table:
     """Trial k/N, the attempt, the phase and the trial's drawn parameters."""
     table = Table.grid(padding=(0, 1))
     table.add_column(style="dim", no_wrap=True)
@@ -22,19 +24,19 @@ def trial_panel(trial: dict | None, phase: str, total: int, done: int) -> Table:
     if trial is None:
         table.add_row("trial", f"- / {total}   ({done} done)")
     else:
-        attempt = f"  attempt {trial['attempt']}" if trial.get("attempt", 1) > 1 else ""
-        table.add_row("trial", f"[bold]{trial['trial']}[/] / {total}{attempt}   ({done} done)")
+        attempt = f"  attempt {trial.attempt}" if trial.attempt > 1 else ""
+        table.add_row("trial", f"[bold]{trial.trial}[/] / {total}{attempt}   ({done} done)")
     table.add_row("phase", Text(f" {phase} ", style=PHASE_STYLE.get(phase, "bold")))
     if trial is not None:
-        p = trial["pull"]
+        p = trial.pull
         table.add_row("pull", f"dx {p['dx_mm']:g}  dy {p['dy_mm']:.1f}  dz {p['dz_mm']:.1f} mm")
         table.add_row(
             "speed",
             f"{p['speed_mm_s']:.2f} mm/s  accel {p['acceleration_mm_s2']:g} mm/s²"
-            f"  {trial['duration_s']:.1f} s",
+            f"  {trial.duration_s:.1f} s",
         )
-        table.add_row("tomato", trial.get("specimen_id") or "(none declared: t)")
-        table.add_row("file", trial["file"])
+        table.add_row("tomato", Text(trial.specimen_id or "(none declared: t)"))
+        table.add_row("file", Text(trial.file))
     return table
 
 

@@ -6,26 +6,23 @@ import subprocess
 import sys
 
 from acquisition import open_session, open_trial, recover_partial
-from rig.cli import main
+from rig_suite.cli import main
 
 CHILD = """
 import os, signal, sys
 from pathlib import Path
-from rig.commands.run import prepare_run
-from rig.config import load_rig
+from protocols.updates import PhaseChanged
+from protocols import start_session
 
-config, source = load_rig(None)
-prepared = prepare_run(config, source, "", "slip", 5, 3, Path(sys.argv[1]))
-print(prepared.session.path, flush=True)
+run = start_session("slip", 5, seed=3, out=Path(sys.argv[1]))
+print(run.session.path, flush=True)
 
 def kill_mid_trial_3(update):
     # the pull of trial 3 has just started: the closing phase is on disk
-    if update.get("type") == "phase" and update["trial"] == 3 and update["phase"] == "pulling":
+    if isinstance(update, PhaseChanged) and update.trial == 3 and update.phase == "pulling":
         os.kill(os.getpid(), signal.SIGKILL)
 
-prepared.runner.observers.append(kill_mid_trial_3)
-prepared.rig.connect()
-prepared.runner.run()
+run.run(observers=(kill_mid_trial_3,))
 """
 
 

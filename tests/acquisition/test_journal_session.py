@@ -7,7 +7,7 @@ from datetime import UTC, datetime
 import pytest
 
 import acquisition.session as session_module
-from acquisition import Journal, create_session, open_session
+from acquisition import Journal, SessionRecord, create_session, open_session
 from rig.errors import ConfigError
 
 FROZEN = datetime(2024, 5, 1, 12, 30, 45, 123456, tzinfo=UTC)
@@ -85,9 +85,24 @@ def test_an_entry_appended_after_a_torn_line_is_kept(tmp_path):
 # --- sessions ------------------------------------------------------------------------
 
 
+def _record(protocol: str = "slip", **fields) -> SessionRecord:
+    """A start record with the fields a test does not care about filled in."""
+    base = dict(
+        protocol=protocol,
+        seed=0,
+        n=1,
+        rig_source="test",
+        rig_text="",
+        rig={},
+        simulated=True,
+        schedule=[],
+    )
+    return SessionRecord(**{**base, **fields})
+
+
 def test_create_session_makes_a_utc_protocol_folder_with_session_json(tmp_path):
     before = datetime.now(UTC).replace(microsecond=0)
-    session = create_session(tmp_path / "sessions", "slip", {"seed": 7, "n": 5})
+    session = create_session(tmp_path / "sessions", _record("slip", seed=7, n=5))
     after = datetime.now(UTC)
 
     assert session.path.parent == tmp_path / "sessions"
@@ -97,7 +112,8 @@ def test_create_session_makes_a_utc_protocol_folder_with_session_json(tmp_path):
     assert before <= stamp <= after
 
     on_disk = json.loads((session.path / "session.json").read_text())
-    assert on_disk == session.record
+    assert on_disk == session.record.model_dump(mode="json")
+    assert on_disk["schema_version"] == 1
     assert on_disk["protocol"] == "slip"
     assert (on_disk["seed"], on_disk["n"]) == (7, 5)
     assert re.fullmatch(r"[0-9a-f-]{36}", on_disk["uid"])
@@ -106,7 +122,7 @@ def test_create_session_makes_a_utc_protocol_folder_with_session_json(tmp_path):
 
 def test_sessions_created_in_the_same_second_get_distinct_folders(tmp_path, monkeypatch):
     monkeypatch.setattr(session_module, "datetime", FrozenClock)
-    sessions = [create_session(tmp_path, "slip", {"n": i}) for i in range(3)]
+    sessions = [create_session(tmp_path, _record("slip", n=i)) for i in range(1, 4)]
 
     assert [s.path.name for s in sessions] == [
         "20240501T123045Z_slip",
@@ -114,8 +130,8 @@ def test_sessions_created_in_the_same_second_get_distinct_folders(tmp_path, monk
         "20240501T123045Z_slip-3",
     ]
     # each keeps its own start record, none overwritten
-    assert [open_session(s.path).record["n"] for s in sessions] == [0, 1, 2]
-    assert len({s.record["uid"] for s in sessions}) == 3
+    assert [open_session(s.path).record.n for s in sessions] == [1, 2, 3]
+    assert len({s.record.uid for s in sessions}) == 3
 
 
 def test_an_existing_folder_is_never_reused(tmp_path, monkeypatch):
@@ -124,7 +140,7 @@ def test_an_existing_folder_is_never_reused(tmp_path, monkeypatch):
     taken.mkdir()
     (taken / "notes.txt").write_text("someone else's")
 
-    session = create_session(tmp_path, "pick", {})
+    session = create_session(tmp_path, _record("pick"))
 
     assert session.path.name == "20240501T123045Z_pick-2"
     assert sorted(p.name for p in taken.iterdir()) == ["notes.txt"]
@@ -133,16 +149,16 @@ def test_an_existing_folder_is_never_reused(tmp_path, monkeypatch):
 
 def test_sessions_of_different_protocols_in_the_same_second_do_not_collide(tmp_path, monkeypatch):
     monkeypatch.setattr(session_module, "datetime", FrozenClock)
-    slip = create_session(tmp_path, "slip", {})
-    pick = create_session(tmp_path, "pick", {})
+    slip = create_session(tmp_path, _record("slip"))
+    pick = create_session(tmp_path, _record("pick"))
     assert (slip.path.name, pick.path.name) == ("20240501T123045Z_slip", "20240501T123045Z_pick")
 
 
 def test_out_that_is_itself_a_session_is_refused(tmp_path):
-    session = create_session(tmp_path, "slip", {})
+    session = create_session(tmp_path, _record("slip"))
     with pytest.raises(ConfigError, match="is itself a session") as caught:
-        create_session(session.path, "slip", {})
-    assert "its parent" in str(caught.value)
+        create_session(session.path, _record("slip"))
+    assert "its parent" in str(caught.value) and "--out" not in str(caught.value)
     assert [p.name for p in session.path.iterdir()] == ["session.json"]
 
 
@@ -150,12 +166,12 @@ def test_out_that_is_a_file_is_refused(tmp_path):
     out = tmp_path / "sessions"
     out.write_text("not a folder")
     with pytest.raises(ConfigError, match="is a file, not a folder"):
-        create_session(out, "slip", {})
+        create_session(out, _record("slip"))
     assert out.read_text() == "not a folder"
 
 
 def test_a_session_is_opened_with_its_record_journal_and_trials(tmp_path):
-    created = create_session(tmp_path, "pick", {"seed": 3})
+    created = create_session(tmp_path, _record("pick", seed=3))
     created.journal.append("session_started")
     for index in (2, 1):
         created.trial_path(index).write_bytes(b"")

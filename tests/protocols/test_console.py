@@ -8,9 +8,9 @@ import pytest
 from textual import events
 
 from acquisition import open_trial
-from protocols import RunStopped
+from protocols import PersonAtConsole, RunStopped, start_session
+from protocols.commands.run import console_wanted
 from protocols.console import OperatorConsole
-from rig.commands import run as run_module
 from rig.errors import ConfigError
 from tests.quickrig import FakeTimedOutput, quick_run
 
@@ -60,6 +60,7 @@ def drive(prepared, scenario):
     finally:
         app.stop_runner("test over")
         prepared.rig.close()
+        prepared.close()
     return app
 
 
@@ -70,7 +71,8 @@ def _events(path):
 def test_release_key_fires_the_magnet_and_the_trial_ends_a_successful_pick(tmp_path, capsys):
     prepared = quick_run(tmp_path, "pick", n=1, seed=3)
     runner, rig = prepared.runner, prepared.rig
-    runner.confirm_seating = True  # a gate: the run waits at the seat prompt, like the real rig
+    # a gate: the run waits at the seat prompt, like the real rig
+    runner.operator = PersonAtConsole(rig.person, confirms_seating=True)
     magnet = FakeTimedOutput(rig.magnet, time.perf_counter_ns)
     rig.magnet = magnet
     measured = {}
@@ -134,7 +136,7 @@ def test_stop_ends_the_pull_at_once_and_a_re_run_supersedes_the_stopped_trial(tm
         measured["stop_ms"] = (time.perf_counter() - pressed) * 1e3
         await until(lambda: app.question is not None)
         measured["safe"] = (rig.valve.engaged, rig.magnet.engaged)
-        assert "operator pressed stop" in app.question["reason"]
+        assert "operator pressed stop" in app.question.reason
         press(app, "a")  # re-run
         await until(lambda: runner.phase == "pulling" and runner.results)
         press(app, "r")
@@ -167,11 +169,11 @@ def test_pause_holds_after_the_trial_and_a_new_tomato_goes_into_the_next(tmp_pat
     # unpaced virtual time: the seat prompt is the gate that makes the timing certain
     prepared = quick_run(tmp_path, "slip", n=2, seed=5, realtime=False)
     runner, rig = prepared.runner, prepared.rig
-    runner.confirm_seating = True
+    runner.operator = PersonAtConsole(rig.person, confirms_seating=True)
     seen = {}
 
     async def scenario(app, pilot):
-        await until(lambda: app.prompt is not None and app.prompt["trial"] == 1)
+        await until(lambda: app.prompt is not None and app.prompt.trial == 1)
         press(app, "p", "enter")  # pause after trial 1, then seat it
         await until(lambda: runner.phase == "paused")
         clock = rig.clock.now_ns()
@@ -181,7 +183,7 @@ def test_pause_holds_after_the_trial_and_a_new_tomato_goes_into_the_next(tmp_pat
         await type_into(app, "t", "k", "4", "2", "enter")  # a new tomato while paused
         await until(lambda: "tomato 'k42'" in app.message)
         press(app, "p")  # go on
-        await until(lambda: app.prompt is not None and app.prompt["trial"] == 2)
+        await until(lambda: app.prompt is not None and app.prompt.trial == 2)
         press(app, "enter")
 
     app = drive(prepared, scenario)
@@ -272,21 +274,20 @@ def test_the_console_opens_only_in_a_terminal_outside_ci(monkeypatch, headless, 
     monkeypatch.setattr("sys.stdin.isatty", lambda: tty, raising=False)
     monkeypatch.setattr("sys.stdout.isatty", lambda: tty, raising=False)
     monkeypatch.setenv("CI", ci)
-    assert run_module._console_wanted(args) is console
+    assert console_wanted(args) is console
 
 
 def test_headless_runs_that_need_a_person_are_refused_on_the_real_rig(tmp_path):
     from pathlib import Path
 
-    from rig.config import load_rig
+    from rig.config import read_rig
 
-    lab, _ = load_rig(Path(__file__).parents[2] / "rigs" / "lab.toml")  # built, never connected
+    lab = read_rig(Path(__file__).parents[2] / "rigs" / "lab.toml")  # built, never connected
     for protocol in ("pick", "slip"):
         with pytest.raises(ConfigError, match="needs a person at the real rig") as caught:
-            run_module.prepare_run(lab, "lab", "", protocol, 1, 1, tmp_path / "out")
+            start_session(protocol, 1, rig=lab, seed=1, out=tmp_path / "out")
         assert "operator console" in str(caught.value)
     assert not (tmp_path / "out").exists()
-    prepared = run_module.prepare_run(
-        lab, "lab", "", "pick", 1, 1, tmp_path / "out", interactive=True
-    )
+    prepared = start_session("pick", 1, rig=lab, seed=1, out=tmp_path / "out", console=True)
     assert prepared.runner.interactive and (tmp_path / "out").exists()
+    prepared.close()

@@ -12,14 +12,21 @@ from datetime import datetime
 import pytest
 
 import acquisition.recorder as recorder_module
+import protocols.sessions as sessions_module
 from acquisition import open_session, open_trial
-from protocols import RunFault, TrialRunner, get_protocol
-from rig.cli import main
-from rig.commands import run as run_module
-from rig.commands.run import prepare_run
+from protocols import (
+    PersonAtConsole,
+    RunFault,
+    SimulatedOperator,
+    TrialRunner,
+    get_protocol,
+    start_session,
+)
+from protocols.updates import Question
 from rig.config import load_rig
 from rig.errors import DeviceError
 from rig.factory import build_rig
+from rig_suite.cli import main
 
 FAIL_AT_NS = 2_000_000_000  # mid-pull of trial 1: the pull starts at 0.6 s
 
@@ -72,14 +79,15 @@ def break_device(rig, attr: str, mode: str, **kw) -> FakeBrokenStream:
 
 
 def _prepared(tmp_path, protocol="slip", n=2, seed=1):
-    config, source = load_rig(None)
-    return prepare_run(config, source, "", protocol, n, seed, tmp_path)
+    return start_session(protocol, n, seed=seed, out=tmp_path)
 
 
-def _runner(prepared, **kw):
+def _runner(prepared, interactive=False):
     """A runner built after the devices were swapped, so its health check sees them."""
-    spec = get_protocol(prepared.session.record["protocol"])
-    return TrialRunner(prepared.rig, spec, prepared.schedule, prepared.session, **kw)
+    protocol = get_protocol(prepared.session.record.protocol)
+    person = prepared.rig.person
+    operator = PersonAtConsole(stand_in=person) if interactive else SimulatedOperator(person)
+    return TrialRunner(prepared.rig, protocol, prepared.schedule, prepared.session, operator)
 
 
 def _assert_safe_and_journalled(prepared, reason_part: str):
@@ -106,6 +114,7 @@ def test_a_device_fault_aborts_the_trial_and_the_recording_is_finished(tmp_path)
         aborted, _ = _assert_safe_and_journalled(prepared, "simulated sensor board: error 5")
     finally:
         prepared.rig.close()
+        prepared.close()
     trial = open_trial(prepared.session.path / aborted["file"])  # finished, not a partial
     outcome = trial.metadata["outcome"]
     assert outcome["status"] == "aborted" and "device disconnected" in outcome["reason"]
@@ -125,6 +134,7 @@ def test_a_device_that_stops_streaming_stops_the_run(tmp_path):
         aborted, _ = _assert_safe_and_journalled(prepared, "no /loadcell sample for 1.0")
     finally:
         prepared.rig.close()
+        prepared.close()
     trial = open_trial(prepared.session.path / aborted["file"])
     abort_ns = next(
         m.log_time_ns for m in trial.messages("/events") if m.data["kind"] == "trial_aborted"
@@ -140,7 +150,7 @@ def test_an_exception_in_a_device_thread_exits_with_how_to_resume(tmp_path, monk
         break_device(rig, "camera", "raise")
         return rig
 
-    monkeypatch.setattr(run_module, "build_rig", broken_rig)
+    monkeypatch.setattr(sessions_module, "build_rig", broken_rig)
     code = main(["run", "--protocol", "pick", "--n", "2", "--seed", "3", "--out", str(tmp_path)])
     out = capsys.readouterr().out
     assert code == 1, out
@@ -186,6 +196,7 @@ def test_a_full_disk_stops_the_run_keeps_the_partial_and_resume_recovers_it(
         aborted, stopped = _assert_safe_and_journalled(prepared, "No space left on device")
     finally:
         prepared.rig.close()
+        prepared.close()
     session = prepared.session
     assert aborted["file"] == "trial-0001.mcap.partial" and aborted["sha256"] == ""
     assert (session.path / "trial-0001.mcap.partial").exists()
@@ -209,7 +220,7 @@ def test_a_trial_that_fails_the_quality_gate_is_marked_and_offered_again(
         break_device(rig, "loadcell", "thin")
         return rig
 
-    monkeypatch.setattr(run_module, "build_rig", thin_rig)
+    monkeypatch.setattr(sessions_module, "build_rig", thin_rig)
     assert (
         main(["run", "--protocol", "slip", "--n", "1", "--seed", "4", "--out", str(tmp_path)]) == 0
     )
@@ -235,7 +246,7 @@ def test_at_the_console_a_failed_quality_gate_asks_and_a_re_run_is_a_new_file(tm
     asked = []
 
     def operator(update):  # the person at the console, answering each question
-        if update["type"] == "question":
+        if isinstance(update, Question):
             asked.append(update)
             runner.answer(next(answers))
 
@@ -245,8 +256,9 @@ def test_at_the_console_a_failed_quality_gate_asks_and_a_re_run_is_a_new_file(tm
         results = runner.run()
     finally:
         prepared.rig.close()
-    assert [q["kind"] for q in asked] == ["qa_review", "qa_review"]
-    assert "QA failed: /loadcell" in asked[0]["reason"]
+        prepared.close()
+    assert [q.kind for q in asked] == ["qa_review", "qa_review"]
+    assert "QA failed: /loadcell" in asked[0].reason
     assert [(r.file, r.qa) for r in results] == [
         ("trial-0001.mcap", "fail"),
         ("trial-0001.r2.mcap", "fail"),
@@ -258,7 +270,8 @@ def test_at_the_console_a_failed_quality_gate_asks_and_a_re_run_is_a_new_file(tm
 
 
 def _run_cli_until_pulling(tmp_path, *extra):
-    cmd = [sys.executable, "-m", "rig.cli", "run", "--protocol", "slip", "--n", "3", "--seed", "1"]
+    cmd = [sys.executable, "-m", "rig_suite", "run", "--protocol", "slip", "--n", "3"]
+    cmd += ["--seed", "1"]
     proc = subprocess.Popen(
         [*cmd, "--realtime", *extra, "--out", str(tmp_path)],
         stdout=subprocess.PIPE,
@@ -349,11 +362,10 @@ class FakeSilentStream:
 def _xarm_run(tmp_path, host: str, port: int):
     from pathlib import Path
 
-    from acquisition import create_session
-    from protocols import build_schedule
+    from acquisition import SessionRecord, create_session
+    from protocols import SessionRun, Unattended, build_schedule
     from rig.assembly import Rig
     from rig.clock import MonotonicClock
-    from rig.commands.run import PreparedRun
     from rig.safety import motion_check
     from rig.samples import BoardReading, CameraFrame, ForceReading
     from rig.sim.wire.fake_xarm import FakeXArm
@@ -379,12 +391,20 @@ def _xarm_run(tmp_path, host: str, port: int):
         clock=clock,
     )
     schedule = build_schedule(config, "slip", 2, 9)
-    session = create_session(
-        tmp_path, "slip", {"seed": 9, "n": 2, "schedule": schedule.as_record()}
+    record = SessionRecord(
+        protocol="slip",
+        seed=9,
+        n=2,
+        rig_source="lab.toml",
+        rig_text="",
+        rig=config.model_dump(mode="json"),
+        simulated=False,
+        schedule=schedule.as_record(),
     )
+    session = create_session(tmp_path, record)
     # nobody seats a tomato on the fake controller: no seat prompt
-    runner = TrialRunner(rig, get_protocol("slip"), schedule, session, confirm_seating=False)
-    return fake, PreparedRun(rig, runner, session, schedule)
+    runner = TrialRunner(rig, get_protocol("slip"), schedule, session, Unattended())
+    return fake, SessionRun(rig, runner, session, schedule)
 
 
 @pytest.mark.parametrize(
@@ -397,6 +417,8 @@ def test_ctrl_c_and_sigterm_stop_the_xarm_on_the_fake_controller(
     import threading
 
     from rich.console import Console
+
+    from protocols.commands.execute import execute
 
     host = "127.0.0.91" if signum == signal.SIGINT else "127.0.0.92"
     before = socket.getdefaulttimeout()
@@ -415,7 +437,7 @@ def test_ctrl_c_and_sigterm_stop_the_xarm_on_the_fake_controller(
 
     threading.Thread(target=signal_mid_pull, daemon=True).start()
     try:
-        code = run_module._run(prepared, Console(), interactive=False)
+        code = execute(prepared, Console(), interactive=False)
     finally:
         socket.setdefaulttimeout(before)  # the SDK sets a process-wide timeout
         halted_at, state, outputs = fake.halted_at, fake.state, fake.cgpio_outputs

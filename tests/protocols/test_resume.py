@@ -8,27 +8,25 @@ import sys
 import pytest
 
 from acquisition import open_session, open_trial
-from protocols import RunStopped
-from rig.cli import main
+from protocols import RunStopped, start_session
+from protocols.updates import PhaseChanged
+from rig_suite.cli import main
 from tests.conftest import record_session
 
 CHILD = """
 import os, signal, sys
 from pathlib import Path
-from rig.commands.run import prepare_run
-from rig.config import load_rig
+from protocols.updates import PhaseChanged
+from protocols import start_session
 
-config, source = load_rig(None)
-prepared = prepare_run(config, source, "", "pick", 5, 7, Path(sys.argv[1]))
-print(prepared.session.path, flush=True)
+run = start_session("pick", 5, seed=7, out=Path(sys.argv[1]))
+print(run.session.path, flush=True)
 
 def kill_mid_trial_3(update):
-    if update.get("type") == "phase" and update["trial"] == 3 and update["phase"] == "pulling":
+    if isinstance(update, PhaseChanged) and update.trial == 3 and update.phase == "pulling":
         os.kill(os.getpid(), signal.SIGKILL)
 
-prepared.runner.observers.append(kill_mid_trial_3)
-prepared.rig.connect()
-prepared.runner.run()
+run.run(observers=(kill_mid_trial_3,))
 """
 
 
@@ -117,22 +115,15 @@ def test_resuming_a_finished_session_changes_nothing(finished, capsys):
 
 
 def test_a_stopped_session_resumes_at_the_stopped_trial(tmp_path, capsys):
-    from rig.commands.run import prepare_run
-    from rig.config import load_rig
-
-    config, source = load_rig(None)
-    prepared = prepare_run(config, source, "", "slip", 2, 6, tmp_path)
+    prepared = start_session("slip", 2, seed=6, out=tmp_path)
     runner = prepared.runner
 
     def stop_in_trial_2(update):
-        if update.get("type") == "phase" and update["trial"] == 2 and update["phase"] == "pulling":
+        if isinstance(update, PhaseChanged) and update.trial == 2 and update.phase == "pulling":
             runner.request_stop("operator pressed stop")
 
-    runner.observers.append(stop_in_trial_2)
-    prepared.rig.connect()
     with pytest.raises(RunStopped):
-        runner.run()
-    prepared.rig.close()
+        prepared.run(observers=(stop_in_trial_2,))
 
     assert main(["run", "--resume", str(prepared.session.path)]) == 0
     assert "trial 2 of 2 still to run" in capsys.readouterr().out
@@ -159,7 +150,7 @@ def test_a_session_in_use_is_not_resumed_twice(finished, capsys):
 
 def test_a_schedule_that_plans_differently_is_not_resumed(tmp_path, capsys):
     prepared = record_session(tmp_path, "slip", 1, 5)
-    record = prepared.session.record
+    record = json.loads((prepared.session.path / "session.json").read_text())
     record["schedule"][0]["duration_s"] += 1.0  # as if another planner had drawn it
     (prepared.session.path / "session.json").write_text(json.dumps(record))
     assert main(["run", "--resume", str(prepared.session.path)]) == 2

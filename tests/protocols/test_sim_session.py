@@ -1,5 +1,6 @@
 """The simulated rig end to end, checked the way the issue's reviewer checks a session."""
 
+import json
 from collections import Counter
 
 import cv2
@@ -173,11 +174,12 @@ def test_journal_records_every_trial_with_the_file_hash(session):
 
 
 def test_session_json_holds_the_whole_schedule(session):
-    record = session.session.record
+    record = json.loads((session.session.path / "session.json").read_text())
     assert record["seed"] == 7 and len(record["schedule"]) == 5
     for trial in record["schedule"]:
         assert 15 <= trial["pull"]["speed_mm_s"] <= 25
         assert -40 <= trial["pull"]["dy_mm"] <= 40 and -15 <= trial["pull"]["dz_mm"] <= 15
         assert trial["peak_speed_mm_s"] <= trial["pull"]["speed_mm_s"] * 1.001
-        assert "specimen" in trial
-    assert record["versions"]["mcap"]
+        assert set(trial["specimen"]) >= {"diameter_mm", "mass_g", "grip_force_n"}
+    assert record["versions"]["mcap"] and record["schema_version"] == 1
+    assert record["protocol_origin"]["distribution"] == "rig-suite"

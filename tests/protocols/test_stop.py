@@ -9,18 +9,16 @@ import time
 import pytest
 
 from acquisition import open_session, open_trial
-from protocols import RunStopped
-from rig.commands.run import prepare_run
-from rig.config import load_rig
+from protocols import RunStopped, start_session
+from protocols.updates import PhaseChanged
 
 
 def test_stop_mid_pull_aborts_the_trial_and_leaves_the_rig_safe(tmp_path):
-    config, source = load_rig(None)
-    prepared = prepare_run(config, source, "", "pick", 3, 4, tmp_path)
+    prepared = start_session("pick", 3, seed=4, out=tmp_path)
     runner, rig = prepared.runner, prepared.rig
 
     def stop_in_trial_2(update):
-        if update.get("type") == "phase" and update["trial"] == 2 and update["phase"] == "pulling":
+        if isinstance(update, PhaseChanged) and update.trial == 2 and update.phase == "pulling":
             runner.request_stop("operator pressed stop")
 
     runner.observers.append(stop_in_trial_2)
@@ -39,13 +37,14 @@ def test_stop_mid_pull_aborts_the_trial_and_leaves_the_rig_safe(tmp_path):
     assert kinds[-2:] == ["trial_aborted", "session_stopped"]
     assert session.journal.entries()[-1]["reason"] == "operator pressed stop"
     rig.close()
+    prepared.close()
 
 
 def test_sigterm_during_a_realtime_pull_stops_and_journals_why(tmp_path):
     cmd = [
         sys.executable,
         "-m",
-        "rig.cli",
+        "rig_suite",
         "run",
         "--protocol",
         "slip",

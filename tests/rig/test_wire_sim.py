@@ -10,16 +10,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rich.console import Console
 
 from acquisition import open_trial
-from protocols import RunStopped, seed_streams
-from rig.cli import main
-from rig.commands.run import prepare_resume, prepare_run
+from protocols import RunStopped, resume_session, seed_streams, start_session
+from protocols.updates import PhaseChanged
 from rig.config import load_rig
 from rig.factory import wire_simulators
 from rig.sim import draw_specimens
 from rig.sim.wire.wire_rig import WIRE_SIM_STALL_TIMEOUT_S
+from rig_suite.cli import main
 
 pytestmark = pytest.mark.skipif(os.geteuid() != 0, reason="the fake xArm listens on port 502")
 
@@ -89,22 +88,12 @@ def test_a_fault_mid_pull_stops_the_arm_aborts_the_trial_and_the_session_resumes
     inject, reason, repair = FAULTS[fault]
     config, specimens = _specimens(8, 1)
     with wire_simulators(config, 8, specimens, host=HOST) as sims:
-        prepared = prepare_run(
-            sims.rig_config(),
-            "wire",
-            "",
-            "slip",
-            1,
-            8,
-            tmp_path,
-            specimens=specimens,
-            operator=sims.operator,
-        )
+        prepared = start_session("slip", 1, seed=8, out=tmp_path, wire=sims)
         runner, rig = prepared.runner, prepared.rig
         injected = {}
 
         def inject_in_the_pull(update):
-            if update.get("type") == "phase" and update.get("phase") == "pulling" and not injected:
+            if isinstance(update, PhaseChanged) and update.phase == "pulling" and not injected:
                 injected["at"] = time.monotonic()
                 inject(sims)
 
@@ -115,6 +104,7 @@ def test_a_fault_mid_pull_stops_the_arm_aborts_the_trial_and_the_session_resumes
                 runner.run()
         finally:
             rig.close()
+            prepared.close()
         assert not isinstance(caught.value, RunStopped)
         halted = sims.fake.halted_at
         # a stall is a stall only once the watchdog has waited for it
@@ -128,12 +118,7 @@ def test_a_fault_mid_pull_stops_the_arm_aborts_the_trial_and_the_session_resumes
         assert open_trial(first).topics["/board"] > 60  # the file up to the fault is intact
 
         repair(sims)  # the device is back: the session goes on where it stopped
-        resumed = prepare_resume(prepared.session, Console(), wire=sims)
-        resumed.rig.connect()
-        try:
-            resumed.runner.run()
-        finally:
-            resumed.rig.close()
+        resume_session(prepared.session.path, wire=sims).run()
     finished = [e for e in prepared.session.journal.entries() if e["kind"] == "trial_finished"]
     assert [e["trial"] for e in finished] == [1]
 
@@ -157,22 +142,8 @@ def test_calibrate_imu_writes_the_rig_files_calibration_and_keeps_the_old_file(t
 def test_a_noisy_link_never_yields_a_corrupted_sample_and_the_outcome_counts_it(tmp_path):
     config, specimens = _specimens(9, 1)
     with wire_simulators(config, 9, specimens, host=HOST, corrupt=0.02, drop=0.01) as sims:
-        prepared = prepare_run(
-            sims.rig_config(),
-            "wire",
-            "",
-            "slip",
-            1,
-            9,
-            tmp_path,
-            specimens=specimens,
-            operator=sims.operator,
-        )
-        prepared.rig.connect()
-        try:
-            prepared.runner.run()
-        finally:
-            prepared.rig.close()
+        prepared = start_session("slip", 1, seed=9, out=tmp_path, wire=sims)
+        prepared.run()
         sent = {}
         for f in sims.board.log:  # the latest frame the simulator sent with each seq
             sent[f.frame.seq] = f

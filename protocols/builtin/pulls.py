@@ -1,0 +1,44 @@
+"""`slip` and `pick`: the paper's two protocols, one trial plan with the string in two places.
+
+`slip` ties the string to a fixed point on the stand: the pull builds tension until it
+exceeds what the grip's friction holds, the fruit slides and, mostly, leaves the fingers.
+`pick` hangs it from the electromagnetic quick release, which the operator fires when the
+tension is high: most trials end as successful picks. What happens is the fruit's doing;
+the plan is the same.
+"""
+
+from protocols.context import TrialContext
+from protocols.spec import TrialSpec
+
+
+def pull_trial(trial: TrialContext) -> None:
+    """One trial of the paper's protocols.
+
+    Seat the tomato, start recording, close the gripper, pull 180 mm in −X to the drawn
+    Y and Z at the drawn speed (the operator may fire the release meanwhile, where the
+    string is on the magnet), keep recording for a short post-roll, stop recording, open
+    the gripper and return home.
+    """
+    trial.seat()
+    with trial.recording():
+        trial.close_gripper()
+        trial.pull()
+        trial.post_roll()
+    trial.open_gripper()
+    trial.return_home()
+
+
+SLIP = TrialSpec(
+    name="slip",
+    summary="string on the fixed point: the pull makes the fruit slip and, mostly, fail",
+    plan=pull_trial,
+    mount="fixed_point",
+)
+
+PICK = TrialSpec(
+    name="pick",
+    summary="string on the release magnet: the operator releases when tension is high",
+    plan=pull_trial,
+    mount="magnet",
+    operator_steps=("seat the tomato", "fire the release"),
+)
