@@ -6,45 +6,15 @@ and one is present. Seeded: the same seed, data and device give the same weights
 """
 
 import time
-from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from analysis.errors import AnalysisError, MissingExtraError
+from analysis.settings import LSTMConfig
 from analysis.windows import window_view
 
 INSTALL_HINT = "pip install -e '.[lstm]'"
 PREDICT_BATCH = 8192
-
-
-@dataclass(frozen=True)
-class LSTMConfig:
-    """LSTM settings; sequence, learning rate, layers and epochs are the paper's.
-
-    Each epoch trains on a fresh, seeded random `1 / subsample` of the training sequences
-    (1: all of them, in a new order): over 30 epochs the net still sees most of the data
-    at a fraction of the cost. `filter` is the majority-vote window on the output (the
-    paper's 15). `hidden` and `batch` are not given in the paper; 32 hidden units keep a
-    30-epoch CPU fit of a 250-trial training split to minutes.
-    """
-
-    sequence: int = 15
-    hidden: int = 32
-    layers: int = 1
-    lr: float = 5e-4
-    epochs: int = 30
-    batch: int = 256
-    subsample: int = 1
-    filter: int = 15
-    seed: int = 0
-    device: str = "cpu"  # cpu, cuda, cuda:N, or auto (a GPU if present)
-
-    def __post_init__(self) -> None:
-        if min(self.sequence, self.epochs, self.layers, self.hidden, self.subsample) < 1:
-            raise AnalysisError("sequence, epochs, layers, hidden and subsample must be >= 1")
-
-    def as_dict(self) -> dict:
-        return asdict(self)
 
 
 def torch_module():
@@ -70,7 +40,9 @@ def _device(torch, name: str):
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if name.startswith("cuda") and not torch.cuda.is_available():
-        raise AnalysisError(f"device {name!r} asked for, but PyTorch sees no GPU; use --device cpu")
+        raise AnalysisError(
+            f"device {name!r} asked for, but PyTorch sees no GPU; train on the cpu device"
+        )
     return torch.device(name)
 
 

@@ -23,6 +23,7 @@ from analysis.model import GraspModel
 from analysis.scaling import MinMax
 from analysis.sensors import sensor_set
 from analysis.train import FORMAT
+from rig.errors import OutputExistsError
 
 META = "model.json"
 FILES = {"rf": "model.skops", "lstm": "model.pt"}
@@ -34,7 +35,7 @@ def save(model: GraspModel, folder: Path, overwrite: bool = False) -> Path:
     """Write `model` into `folder` (made if needed; refused if it holds another model)."""
     folder = Path(folder)
     if (folder / META).exists() and not overwrite:
-        raise AnalysisError(f"{folder} already holds a model; choose a new --out (or --overwrite)")
+        raise OutputExistsError(f"{folder} already holds a model; a model goes into a new folder")
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / FILES[model.kind]
     tmp = path.with_name(path.name + ".tmp")

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis import figures
-from analysis.combos import BEST
+from analysis.combinations import BEST
 from analysis.events import EVENT_LABELS
 from analysis.sensors import BASELINE
 from analysis.tables import (

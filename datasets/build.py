@@ -27,11 +27,12 @@ from datasets.extract import Column, TrialTable, extract
 from datasets.labels import CLASS_RULE
 from datasets.sources import QAConfig, TrialSource, discover
 from datasets.splits import SESSION_ONLY_SPLITS, SPLITS, by_trial, check_fractions
+from rig.errors import OutputExistsError
 from rig.samples import GRASP_STATES
 
 FORMAT = "rig-dataset/1"
 MANIFEST = "manifest.json"
-SKIP_HINT = "pass --skip-bad to leave them out (the manifest then lists each and why)"
+SKIP_HINT = "leave them out with skip_bad (the manifest then lists each and why)"
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,9 @@ def build_dataset(
     session_split: dict[Path, str] = {}
     if by_session:
         if sessions:
-            raise DatasetError("give sessions either positionally or with --train/--val/--test")
+            raise DatasetError(
+                "give sessions either as one list (split by trial) or by split, not both"
+            )
         unknown = set(by_session) - set(SPLITS) - set(SESSION_ONLY_SPLITS)
         if unknown:
             raise DatasetError(f"unknown split(s): {', '.join(sorted(unknown))}")
@@ -94,7 +97,7 @@ def build_dataset(
                     raise DatasetError(f"{p} is given for both {session_split[path]} and {split}")
                 session_split[path] = split
         if not by_session.get("train"):
-            raise DatasetError("a dataset needs a training split: give --train SESSION")
+            raise DatasetError("a dataset needs a training split: give it at least one session")
     else:
         if not sessions:
             raise DatasetError("give at least one session")
@@ -160,9 +163,9 @@ def build_dataset(
 
 def _check_out(out: Path, overwrite: bool) -> None:
     if out.exists() and not out.is_dir():
-        raise DatasetError(f"--out {out} is a file, not a folder")
+        raise DatasetError(f"{out} is a file, not a folder for the dataset")
     if out.exists() and any(out.iterdir()) and not overwrite:
-        raise DatasetError(f"{out} is not empty; choose a new folder (or pass --overwrite)")
+        raise OutputExistsError(f"{out} is not empty; a dataset goes into a new folder")
 
 
 def _sources(session_split, log) -> tuple[list[TrialSource], list[dict]]:

@@ -18,4 +18,6 @@ class BadInputError(DatasetError):
         lines = "\n".join(f"  {p}" for p in problems)
         text = f"{len(problems)} trial(s) cannot be used:\n{lines}"
         super().__init__(f"{text}\n{hint}" if hint else text)
+        self.problems = list(problems)
+        self.listing = text
         self.problems = problems

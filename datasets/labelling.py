@@ -50,7 +50,9 @@ def label_session(
     for n, path in trial_files(session_dir, trials):
         trial = read_trial(path, truth=score)
         if score and trial.truth_state is None:
-            raise LabelError(f"{path.name} has no {TRUTH}: --score needs a simulated session")
+            raise LabelError(
+                f"{path.name} has no {TRUTH}: scoring against the truth needs a simulated session"
+            )
         status = trial.outcome.get("status", "complete")
         if status != "complete":
             results.append(LabelResult(n, "skipped", message=f"recording {status}, not labelled"))
@@ -88,7 +90,7 @@ def review_trial(
     are, now as the reviewer's.
     """
     if not reviewer.strip():
-        raise LabelError("--reviewer needs a person's name")
+        raise LabelError("a review needs the reviewer's name")
     session_dir = Path(session_dir)
     [(_, path)] = trial_files(session_dir, [trial])
     old = read_labels(session_dir, trial)

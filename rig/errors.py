@@ -28,6 +28,10 @@ class DeviceError(RigError):
         self.hint = hint
 
 
+class OutputExistsError(ConfigError):
+    """A new output (a dataset, a model, a report) would go into a folder that is not empty."""
+
+
 class LimitError(RigError):
     """A motion would leave the workspace or exceed a speed or acceleration cap."""
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from rig.cli import main
+from rig_suite.cli import main
 
 LAB = Path(__file__).parents[1] / "rigs" / "lab.toml"
 

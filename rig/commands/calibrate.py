@@ -1,5 +1,6 @@
 """`rig calibrate imu`: average the IMUs at rest and store the biases in the rig file."""
 
+import argparse
 import shutil
 import tomllib
 from datetime import UTC, datetime
@@ -7,15 +8,30 @@ from pathlib import Path
 
 from rich.console import Console
 
-from rig.config import load_rig
+from rig.commandline import Command
 from rig.errors import ConfigError
-from rig.factory import build_rig, wire_simulators
 
 SECTION = "[calibration.imu]"
 
 
-def calibrate_command(args, console: Console) -> int:
+def _arguments(calibrate: argparse.ArgumentParser) -> None:
+    calibrate.add_argument("what", choices=["imu"], help="what to calibrate")
+    calibrate.add_argument("--rig", type=Path, help="rig file with the real sensor board")
+    calibrate.add_argument("--seconds", type=float, default=5.0, help="how long to average")
+    calibrate.add_argument(
+        "--write",
+        action="store_true",
+        help="store the biases in the rig file's [calibration.imu] section",
+    )
+    calibrate.add_argument(
+        "--wire-sim", action="store_true", help="calibrate the simulated board on its pty instead"
+    )
+
+
+def _calibrate_command(args: argparse.Namespace, console: Console) -> int:
     from rig.board import calibrate_imu
+    from rig.config import load_rig
+    from rig.factory import build_rig, wire_simulators
 
     config, source = load_rig(args.rig)
     if args.wire_sim:
@@ -38,6 +54,14 @@ def calibrate_command(args, console: Console) -> int:
         backup = write_calibration(Path(args.rig), text)
         console.print(f"written into {args.rig} (the previous file is kept as {backup.name})")
     return 0
+
+
+CALIBRATE = Command(
+    name="calibrate",
+    help="calibrate the sensor board's IMUs at rest",
+    arguments=_arguments,
+    run=_calibrate_command,
+)
 
 
 def _measure(rig, calibrate_imu, seconds: float) -> dict:

@@ -1,13 +1,14 @@
 """`rig check`: connect to every device of a rig and say what was found, one row each."""
 
+import argparse
 import time
+from pathlib import Path
 
 from rich.console import Console
 from rich.table import Table
 
-from rig.config import load_rig
+from rig.commandline import Command
 from rig.errors import RigError
-from rig.factory import build_rig, wire_simulators
 
 HINTS = {
     "arm": "is the controller on and reachable (ping its IP), is the E-stop released?",
@@ -20,7 +21,19 @@ HINTS = {
 LISTEN_S = 1.0
 
 
-def check_command(args, console: Console) -> int:
+def _arguments(check: argparse.ArgumentParser) -> None:
+    check.add_argument("--rig", type=Path, help="rig file (default: the built-in simulated rig)")
+    check.add_argument(
+        "--wire-sim",
+        action="store_true",
+        help="run the real drivers against simulators on their real transports",
+    )
+
+
+def _check_command(args: argparse.Namespace, console: Console) -> int:
+    from rig.config import load_rig
+    from rig.factory import build_rig, wire_simulators
+
     config, source = load_rig(args.rig)
     if not args.wire_sim:
         console.print(f"rig: {source}")
@@ -91,3 +104,13 @@ def _measure_rate(rig, stream) -> str:
     value = getattr(last[-1], "force_n", None) if last else None
     reading = f", reading {value:.3f} N" if value is not None else ""
     return f"{rate:.1f} Hz achieved (nominal {stream.rate_hz:g}){reading}"
+
+
+CHECK = Command(
+    name="check",
+    help="preflight: connect to every device and report",
+    description="Connect to every device of the rig file, print one row each, exit "
+    "non-zero if any failed.",
+    arguments=_arguments,
+    run=_check_command,
+)

@@ -27,13 +27,14 @@ from analysis import (
     save,
     sensor_set,
 )
-from analysis.ablation import ablation
+from analysis.ablation_study import ablation
 from analysis.report import TIMING, write_combos_report
 from analysis.sensors import columns
 from analysis.windows import fft_features, window_view
 from datasets.build import BuildConfig, build_dataset
 from datasets.labelling import label_session
-from rig.cli import main
+from rig.errors import OutputExistsError
+from rig_suite.cli import main
 from tests.conftest import record_session
 from tests.datasets_sessions import session
 
@@ -130,7 +131,7 @@ def test_saved_forest_predicts_the_same_and_records_what_it_needs(tmp_path, data
     loaded = load(folder)
     X, g = data.take("test", loaded.inputs), data.split("test").groups
     assert np.array_equal(loaded.predict(X, g), forest.predict(X, g))
-    with pytest.raises(AnalysisError, match="already holds a model"):
+    with pytest.raises(OutputExistsError, match="already holds a model"):
         save(forest, folder)
 
 

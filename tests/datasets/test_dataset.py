@@ -13,7 +13,7 @@ from datasets.build import BuildConfig, build_dataset
 from datasets.errors import BadInputError
 from datasets.extract import board_columns
 from datasets.labels import label_path, read_labels
-from rig.cli import main
+from rig_suite.cli import main
 from tests.datasets_sessions import copy_session, session
 
 

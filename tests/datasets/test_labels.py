@@ -6,12 +6,13 @@ import numpy as np
 import pytest
 
 from datasets.autolabel import AutoLabelConfig, propose
+from datasets.commands.label import THRESHOLD_HELP
 from datasets.errors import LabelError
 from datasets.labelling import label_session
 from datasets.labels import TrialLabels, file_sha256, label_path, read_labels
 from datasets.score import SessionScore
 from datasets.trialdata import read_trial
-from rig.cli import LABEL_THRESHOLDS, main
+from rig_suite.cli import main
 from tests.datasets_sessions import copy_session, session
 
 
@@ -151,7 +152,7 @@ def test_a_reviewer_can_reject_a_trial(tmp_path, slip):
 
 
 def test_every_threshold_has_a_flag_and_a_config_file_sets_them(tmp_path, slip, capsys):
-    assert {name for name, _, _ in LABEL_THRESHOLDS} == set(AutoLabelConfig.__dataclass_fields__)
+    assert set(THRESHOLD_HELP) == set(AutoLabelConfig.__dataclass_fields__)
     work = copy_session(slip, tmp_path)
     config = tmp_path / "label.toml"
     config.write_text("[label]\nempty_force_n = 0.3\nslope_samples = 11\n")

@@ -1,17 +1,70 @@
 """`rig dataset build`: labelled sessions to a Parquet dataset with its manifest."""
 
+import argparse
 import time
 from pathlib import Path
 
 from rich.console import Console
 
+from rig.commandline import Command, add_config_options
 from rig.errors import ConfigError
 
+DESCRIPTION = (
+    "`rig dataset build SESSION... --out DIR` aligns every labelled trial to the 150 Hz "
+    "board timeline, adds the camera features and writes one Parquet table per split and "
+    "manifest.json. Split by trial (--seed, stratified by outcome) or by whole session "
+    "(--train/--val/--test SESSION...)."
+)
 
-def dataset_command(args, console: Console) -> int:
+
+def _arguments(dataset: argparse.ArgumentParser) -> None:
+    from datasets.build import BuildConfig
+
+    dataset.add_argument("action", choices=["build"], help="what to do")
+    dataset.add_argument("sessions", nargs="*", type=Path, metavar="SESSION")
+    dataset.add_argument("--out", type=Path, required=True, help="new folder for the dataset")
+    for split in ("train", "val", "test"):
+        dataset.add_argument(
+            f"--{split}", nargs="+", type=Path, metavar="SESSION", help=f"sessions for {split}"
+        )
+    dataset.add_argument(
+        "--plant",
+        nargs="+",
+        type=Path,
+        metavar="SESSION",
+        help="sessions of real-plant trials: a fourth set, by session only",
+    )
+    add_config_options(
+        dataset,
+        {"build": BuildConfig},
+        {"seed": "seed of the split by trial", "workers": "processes"},
+    )
+    fractions = " ".join(f"{f:g}" for f in BuildConfig().fractions)
+    dataset.add_argument(
+        "--fractions",
+        nargs=3,
+        type=float,
+        metavar=("TRAIN", "VAL", "TEST"),
+        help=f"split fractions by trial ({fractions})",
+    )
+    dataset.add_argument(
+        "--skip-bad",
+        action="store_true",
+        help="leave out trials that cannot be used (listed in the manifest) instead of refusing",
+    )
+    dataset.add_argument(
+        "--config", type=Path, help="TOML/JSON with [camera], [qa], [split] settings"
+    )
+    dataset.add_argument(
+        "--overwrite", action="store_true", help="write into a folder that is not empty"
+    )
+
+
+def _dataset_command(args: argparse.Namespace, console: Console) -> int:
     if args.action != "build":
         raise ConfigError(f"unknown dataset action {args.action!r}; try `rig dataset build`")
     from datasets.build import build_dataset
+    from datasets.errors import BadInputError
     from datasets.splits import SESSION_ONLY_SPLITS, SPLITS
 
     config = build_config(args)
@@ -25,16 +78,23 @@ def dataset_command(args, console: Console) -> int:
         )
     if (args.seed is not None or args.fractions) and by_session:
         raise ConfigError("--seed and --fractions split by trial; they do not go with --train")
+    if by_session and not by_session.get("train"):
+        raise ConfigError("a dataset by session needs a training split: give --train SESSION...")
     start = time.perf_counter()
-    manifest = build_dataset(
-        args.out,
-        sessions=args.sessions,
-        by_session=by_session or None,
-        config=config,
-        skip_bad=args.skip_bad,
-        overwrite=args.overwrite,
-        log=lambda line: console.print(line, soft_wrap=True),
-    )
+    try:
+        manifest = build_dataset(
+            args.out,
+            sessions=args.sessions,
+            by_session=by_session or None,
+            config=config,
+            skip_bad=args.skip_bad,
+            overwrite=args.overwrite,
+            log=lambda line: console.print(line, soft_wrap=True, markup=False),
+        )
+    except BadInputError as e:
+        raise ConfigError(
+            f"{e.listing}\npass --skip-bad to leave them out (the manifest then lists each and why)"
+        ) from None
     seconds = time.perf_counter() - start
     for split, counts in manifest["splits"].items():
         classes = ", ".join(f"{k} {v}" for k, v in counts["classes"].items())
@@ -90,3 +150,12 @@ def build_config(args):
             raise ConfigError("--workers must be at least 1")
         config = replace(config, workers=args.workers)
     return config
+
+
+DATASET = Command(
+    name="dataset",
+    help="build a training dataset from labelled sessions",
+    description=DESCRIPTION,
+    arguments=_arguments,
+    run=_dataset_command,
+)

@@ -1,16 +1,80 @@
 """`rig label`: propose labels, score them against truth, plot them, review them."""
 
+import argparse
 from pathlib import Path
 
 from rich.console import Console
 from rich.table import Table
 
+from rig.commandline import Command, add_config_options, config_from_options
 from rig.errors import ConfigError
 
 ACTIONS = ("plot", "review")
+# the help of each automatic-labeller threshold; the names and defaults are the fields of
+# datasets.autolabel.AutoLabelConfig, whose docstring explains the method
+THRESHOLD_HELP = {
+    "release_drop_fraction": "separation: force fall after release_fired",
+    "release_window_s": "separation: how long after the release to look, s",
+    "carry_force_n": "failure: force the load cell must first carry, N",
+    "empty_force_n": "failure: force below which the fingers carry nothing, N",
+    "empty_hold_s": "failure: how long it must stay empty, s",
+    "ir_empty_fraction": "failure fallback: IR below this of its level",
+    "tactile_empty_counts": "failure fallback: tactile below this, counts",
+    "slope_samples": "slip: samples in the centred slope window",
+    "ir_slip_rate": "slip: IR falling faster than this, counts/s",
+    "tactile_slip_rate": "slip: tactile falling faster than this, counts/s",
+    "slip_min_force_n": "slip: load cell must carry at least this, N",
+    "merge_gap_s": "slip: merge runs closer than this, s",
+    "min_slip_s": "slip: drop runs shorter than this, s",
+    "min_drop_counts": "slip: IR + tactile must fall at least this, counts",
+    "onset_margin_counts": "slip: start where a signal left its level by this, counts",
+}
+DESCRIPTION = (
+    "`rig label SESSION` proposes labels (slip intervals, separation, failure) for every "
+    "finished trial from the load cell, /events, IR and tactile, and writes "
+    "labels/trial-NNNN.json; labels a person reviewed are never overwritten. `rig label "
+    "plot SESSION` writes a PNG per trial to check them; `rig label review SESSION --trial "
+    "N --reviewer NAME` records a person's labels (times in seconds since the trial's "
+    "start, as on the plots)."
+)
 
 
-def label_command(args, console: Console) -> int:
+def _arguments(label: argparse.ArgumentParser) -> None:
+    from datasets.autolabel import AutoLabelConfig
+
+    label.add_argument(
+        "target",
+        nargs="+",
+        metavar="[plot | review] SESSION",
+        help="a session folder, after `plot` or `review` for those actions",
+    )
+    label.add_argument(
+        "--trial", type=int, action="append", metavar="N", help="only trial N (repeatable)"
+    )
+    label.add_argument(
+        "--score", action="store_true", help="score the labels against /sim/truth (simulation)"
+    )
+    label.add_argument(
+        "--config", type=Path, metavar="FILE", help="labeller thresholds from a TOML or JSON file"
+    )
+    auto = label.add_argument_group("labeller thresholds (defaults in parentheses)")
+    add_config_options(auto, {"labeller": AutoLabelConfig}, THRESHOLD_HELP)
+    plot = label.add_argument_group("plot")
+    plot.add_argument("--out", type=Path, help="folder for the PNGs (default SESSION/labels/plots)")
+    review = label.add_argument_group("review (a person's labels)")
+    review.add_argument("--reviewer", metavar="NAME", help="who reviewed the labels")
+    review.add_argument(
+        "--slip", action="append", metavar="START:END", help="a slip interval, s (repeatable)"
+    )
+    review.add_argument("--no-slip", action="store_true", help="the trial has no slip")
+    review.add_argument("--separation", type=float, metavar="S", help="separation time, s")
+    review.add_argument("--failure", type=float, metavar="S", help="failure time, s")
+    review.add_argument("--held", action="store_true", help="neither separation nor failure")
+    review.add_argument("--reject", metavar="REASON", help="the trial fails review")
+    review.add_argument("--note", help="a note kept with the labels")
+
+
+def _label_command(args: argparse.Namespace, console: Console) -> int:
     action, session = _target(args.target)
     if action == "plot":
         return _plot(session, args, console)
@@ -29,16 +93,12 @@ def _target(target: list[str]) -> tuple[str, Path]:
     )
 
 
-def labeller_config(args):
+def labeller_config(args: argparse.Namespace):
+    """The labeller's thresholds: its defaults, then `--config FILE`, then the options."""
     from datasets.autolabel import AutoLabelConfig
 
     config = AutoLabelConfig.from_file(args.config) if args.config else AutoLabelConfig()
-    given = {
-        name: getattr(args, name)
-        for name in AutoLabelConfig.__dataclass_fields__
-        if getattr(args, name, None) is not None
-    }
-    return config.updated(given, where="the command line") if given else config
+    return config_from_options(args, config)
 
 
 def _auto(session: Path, args, console: Console) -> int:
@@ -161,3 +221,13 @@ def _interval(text: str) -> tuple[float, float]:
     if b <= a:
         raise ConfigError(f"--slip {text!r}: END must come after START")
     return a, b
+
+
+LABEL = Command(
+    name="label",
+    help="label trials: propose, score against truth, plot, review",
+    description=DESCRIPTION,
+    usage="rig label [plot | review] SESSION [options]",
+    arguments=_arguments,
+    run=_label_command,
+)

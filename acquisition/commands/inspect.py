@@ -1,20 +1,31 @@
 """`rig inspect SESSION`: per trial, what was recorded and how well, and what superseded what."""
 
+import argparse
 from pathlib import Path
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
-from acquisition import open_session, open_trial
-from acquisition.reader import topic_timing
+from rig.commandline import Command
 
 
-def inspect_command(path: Path, console: Console) -> int:
+def _arguments(inspect: argparse.ArgumentParser) -> None:
+    inspect.add_argument("session", type=Path, help="a session folder")
+
+
+def _inspect_command(args: argparse.Namespace, console: Console) -> int:
+    return inspect_session(args.session, console)
+
+
+def inspect_session(path: Path, console: Console) -> int:
+    from acquisition import open_session, open_trial
+
     session = open_session(path)
     record = session.record
     console.print(
-        f"[bold]{session.path}[/]  protocol {record['protocol']}  seed {record['seed']}"
-        f"  {record['n']} trials planned  rig: {record['rig_source']}"
+        f"[bold]{escape(str(session.path))}[/]  protocol {record.protocol}  seed {record.seed}"
+        f"  {record.n} trials planned  rig: {escape(record.rig_source)}"
     )
     files = session.trial_files()
     for file in files:
@@ -37,10 +48,10 @@ def inspect_command(path: Path, console: Console) -> int:
         recovered = partial.with_name(partial.name.replace(".mcap.partial", ".recovered.mcap"))
         state = f"recovered as {recovered.name}" if recovered.exists() else "run `rig recover`"
         console.print(f"[yellow]{partial.name}[/]: crashed mid-trial, kept untouched; {state}")
-    missing = [i for i in range(1, int(record.get("n", 0)) + 1) if not session.attempts(i)]
+    missing = [i for i in range(1, record.n + 1) if not session.attempts(i)]
     good = [f for f in files if _good(f)]
     console.print(
-        f"{len(good)} of {record['n']} trials complete and passed QA"
+        f"{len(good)} of {record.n} trials complete and passed QA"
         + (f"; never started: {', '.join(map(str, missing))}" if missing else "")
     )
     if not files and not partials:
@@ -49,11 +60,16 @@ def inspect_command(path: Path, console: Console) -> int:
 
 
 def _good(file: Path) -> bool:
+    from acquisition import open_trial
+
     outcome = open_trial(file).metadata.get("outcome", {})
     return outcome.get("status") == "complete" and outcome.get("qa") != "fail"
 
 
 def _trial_table(file: Path) -> Table:
+    from acquisition import open_trial
+    from acquisition.reader import topic_timing
+
     trial = open_trial(file)
     outcome = trial.metadata.get("outcome", {})
     meta = trial.metadata.get("trial", {})
@@ -88,3 +104,11 @@ def _trial_table(file: Path) -> Table:
             outcome.get(f"dropped{topic}", "?"),
         )
     return table
+
+
+INSPECT = Command(
+    name="inspect",
+    help="rates, gaps, drops and outcomes of a session",
+    arguments=_arguments,
+    run=_inspect_command,
+)
