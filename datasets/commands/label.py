@@ -9,7 +9,7 @@ from rich.table import Table
 from rig.commandline import Command, add_config_options, config_from_options
 from rig.errors import ConfigError
 
-ACTIONS = ("plot", "review")
+ACTIONS = ("plot", "review", "serve")
 # the help of each automatic-labeller threshold; the names and defaults are the fields of
 # datasets.autolabel.AutoLabelConfig, whose docstring explains the method
 THRESHOLD_HELP = {
@@ -35,7 +35,8 @@ DESCRIPTION = (
     "labels/trial-NNNN.json; labels a person reviewed are never overwritten. `rig label "
     "plot SESSION` writes a PNG per trial to check them; `rig label review SESSION --trial "
     "N --reviewer NAME` records a person's labels (times in seconds since the trial's "
-    "start, as on the plots)."
+    "start, as on the plots); `rig label serve SESSION` opens the same review in a browser "
+    "page on 127.0.0.1."
 )
 
 
@@ -45,8 +46,8 @@ def _arguments(label: argparse.ArgumentParser) -> None:
     label.add_argument(
         "target",
         nargs="+",
-        metavar="[plot | review] SESSION",
-        help="a session folder, after `plot` or `review` for those actions",
+        metavar="[plot | review | serve] SESSION",
+        help="a session folder, after `plot`, `review` or `serve` for those actions",
     )
     label.add_argument(
         "--trial", type=int, action="append", metavar="N", help="only trial N (repeatable)"
@@ -72,6 +73,10 @@ def _arguments(label: argparse.ArgumentParser) -> None:
     review.add_argument("--held", action="store_true", help="neither separation nor failure")
     review.add_argument("--reject", metavar="REASON", help="the trial fails review")
     review.add_argument("--note", help="a note kept with the labels")
+    serve = label.add_argument_group("serve (review in a browser; --reviewer fills in the name)")
+    serve.add_argument(
+        "--port", type=int, metavar="N", help="port on 127.0.0.1 (default: a free one)"
+    )
 
 
 def _label_command(args: argparse.Namespace, console: Console) -> int:
@@ -80,6 +85,8 @@ def _label_command(args: argparse.Namespace, console: Console) -> int:
         return _plot(session, args, console)
     if action == "review":
         return _review(session, args, console)
+    if action == "serve":
+        return _serve(session, args, console)
     return _auto(session, args, console)
 
 
@@ -89,7 +96,7 @@ def _target(target: list[str]) -> tuple[str, Path]:
     if len(target) == 2 and target[0] in ACTIONS:
         return target[0], Path(target[1])
     raise ConfigError(
-        "give `rig label SESSION`, `rig label plot SESSION` or `rig label review SESSION`"
+        "give `rig label SESSION`, or `rig label plot`, `review` or `serve` and the SESSION"
     )
 
 
@@ -213,6 +220,20 @@ def _review(session: Path, args, console: Console) -> int:
     return 0
 
 
+def _serve(session: Path, args, console: Console) -> int:
+    from datasets.review.server import serve
+
+    server = serve(session, port=args.port or 0, reviewer=args.reviewer or "")
+    with server:
+        console.print(f"reviewing {server.app.session_dir} — open this address (Ctrl-C stops):")
+        console.print(server.url, soft_wrap=True, highlight=False)
+        try:
+            server.serve_forever()
+        except KeyboardInterrupt:
+            console.print("stopped; the reviewed labels are in labels/")
+    return 0
+
+
 def _interval(text: str) -> tuple[float, float]:
     try:
         a, b = (float(v) for v in text.split(":"))
@@ -225,9 +246,9 @@ def _interval(text: str) -> tuple[float, float]:
 
 LABEL = Command(
     name="label",
-    help="label trials: propose, score against truth, plot, review",
+    help="label trials: propose, score against truth, plot, review (in a browser too)",
     description=DESCRIPTION,
-    usage="rig label [plot | review] SESSION [options]",
+    usage="rig label [plot | review | serve] SESSION [options]",
     arguments=_arguments,
     run=_label_command,
 )
