@@ -19,6 +19,7 @@ const INK = {
   axis: "#555",
   selected: "#1a5fd0",
 };
+const MIN_SPAN = { counts: 40, N: 0.5, "m/s²": 2, "rad/s": 0.5 };  // the least y range shown
 const MARKER_NAMES = {
   pull_started: "pull start", release_fired: "release", pull_finished: "pull end",
   gripper_opened: "opened",
@@ -173,7 +174,14 @@ function paintLane(L, codes) {
   ctx.fillStyle = "#f5f5f3";
   ctx.fillRect(L.x0, y0, L.x1 - L.x0, y1 - y0);
   const strip = { y0: y1 - 9, y1 };
-  if (codes) shade(codes, L, strip.y0, strip.y1, 1);
+  if (codes) {
+    ctx.save();
+    ctx.beginPath();
+    ctx.rect(L.x0, strip.y0, L.x1 - L.x0, strip.y1 - strip.y0);
+    ctx.clip();
+    shade(codes, L, strip.y0, strip.y1, 1);
+    ctx.restore();
+  }
   ctx.strokeStyle = "#b8b8b8";
   ctx.lineWidth = 1;
   ctx.strokeRect(L.x0 + 0.5, y0 + 0.5, L.x1 - L.x0 - 1, y1 - y0 - 1);
@@ -310,7 +318,12 @@ function visibleRange(panel) {
     }
   }
   if (!Number.isFinite(lo)) return [0, 1];
-  if (hi - lo < 1e-9) return [lo - 1, hi + 1];
+  // a flat trace stays flat on screen: ADC noise is not drawn as if it were a signal
+  const least = MIN_SPAN[panel.unit] ?? 1e-9;
+  if (hi - lo < least) {
+    const mid = (hi + lo) / 2;
+    [lo, hi] = [mid - least / 2, mid + least / 2];
+  }
   const pad = (hi - lo) * 0.06;
   return [lo - pad, hi + pad];
 }
