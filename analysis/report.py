@@ -14,6 +14,7 @@ from analysis import figures
 from analysis.combinations import BEST
 from analysis.events import EVENT_LABELS
 from analysis.sensors import BASELINE
+from analysis.settings import TIMELINE_TRIALS
 from analysis.tables import (
     ABLATION_LABELS,
     MODEL_NAMES,
@@ -146,7 +147,7 @@ def write_model_report(model, folder: Path, n_trials: int = 4) -> Path:
 
 
 def write_evaluation_report(
-    model, ev, folder: Path, dataset_name: str, seconds: float, n_trials: int = 6
+    model, ev, folder: Path, dataset_name: str, seconds: float, n_trials: int = TIMELINE_TRIALS
 ) -> Path:
     """`rig analyze evaluate`: scores, events, confusion matrix and timelines of one split."""
     folder = Path(folder)
@@ -276,7 +277,7 @@ def write_ablation_report(result: dict, folder: Path, data=None, n_trials: int =
     return folder / "report.md"
 
 
-def write_combos_report(result: dict, data, folder: Path, n_trials: int = 4) -> Path:
+def write_combos_report(result: dict, data, folder: Path, n_trials: int = TIMELINE_TRIALS) -> Path:
     """`rig analyze combos`: the event table, F1 per combination, the best one's figures."""
     from analysis.train import evaluation_from
 

@@ -8,6 +8,8 @@ from dataclasses import asdict, dataclass
 
 from analysis.errors import AnalysisError
 
+TIMELINE_TRIALS = 6  # per-trial timelines a report draws by default
+
 
 @dataclass(frozen=True)
 class ForestConfig:

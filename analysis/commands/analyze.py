@@ -100,8 +100,15 @@ def _arguments(analyze: argparse.ArgumentParser) -> None:
         action.add_argument(
             "--overwrite", action="store_true", help="write into a folder that is not empty"
         )
+    from analysis.settings import TIMELINE_TRIALS
+
     for action in (evaluate, combos):
-        action.add_argument("--trials", type=int, default=6, help="per-trial timelines to draw (6)")
+        action.add_argument(
+            "--trials",
+            type=int,
+            default=TIMELINE_TRIALS,
+            help=f"per-trial timelines to draw ({TIMELINE_TRIALS})",
+        )
     configs = {"rf": ForestConfig, "lstm": LSTMConfig}
     add_config_options(evaluate, configs, {"filter": SHARED_HELP["filter"]})
     for action in (train, ablation, combos):

@@ -19,6 +19,9 @@ from rig import units
 from rig.board.protocol import FLAG_IMU_FAILED, SampleFrame
 from rig.errors import ConfigError, RigError
 
+# how long the IMUs are averaged at rest by default: long enough for a 0.1-count mean
+CALIBRATION_SECONDS = 5.0
+
 Triple = tuple[float, float, float]
 ZERO: tuple[Triple, Triple, Triple] = ((0.0, 0.0, 0.0),) * 3
 # A board at rest shows ≈2.7 counts of gyro noise; ten times that means it moved.
@@ -82,7 +85,7 @@ class ImuCalibration:
         return out
 
 
-def calibrate_imu(board, seconds: float = 5.0) -> dict:
+def calibrate_imu(board, seconds: float = CALIBRATION_SECONDS) -> dict:
     """Average the IMUs of a connected board at rest; return the `[calibration.imu]` table.
 
     The gyro bias is its mean; the accelerometer bias is its mean less 1 g on +z, so the

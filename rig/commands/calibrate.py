@@ -17,7 +17,14 @@ SECTION = "[calibration.imu]"
 def _arguments(calibrate: argparse.ArgumentParser) -> None:
     calibrate.add_argument("what", choices=["imu"], help="what to calibrate")
     calibrate.add_argument("--rig", type=Path, help="rig file with the real sensor board")
-    calibrate.add_argument("--seconds", type=float, default=5.0, help="how long to average")
+    from rig.board.calibration import CALIBRATION_SECONDS
+
+    calibrate.add_argument(
+        "--seconds",
+        type=float,
+        default=CALIBRATION_SECONDS,
+        help=f"how long to average ({CALIBRATION_SECONDS:g} s)",
+    )
     calibrate.add_argument(
         "--write",
         action="store_true",
