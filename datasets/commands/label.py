@@ -226,7 +226,8 @@ def _serve(session: Path, args, console: Console) -> int:
     server = serve(session, port=args.port or 0, reviewer=args.reviewer or "")
     with server:
         console.print(f"reviewing {server.app.session_dir} — open this address (Ctrl-C stops):")
-        console.print(server.url, soft_wrap=True, highlight=False)
+        first = f"&trial={args.trial[0]}" if args.trial else ""  # the page opens on it
+        console.print(server.url + first, soft_wrap=True, highlight=False)
         try:
             server.serve_forever()
         except KeyboardInterrupt:

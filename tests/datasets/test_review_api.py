@@ -336,13 +336,13 @@ def test_post_bodies_must_be_json_of_a_bounded_size(served, work):
 
 
 def test_rig_label_serve_prints_its_address_and_stops_on_ctrl_c(work):
-    command = [sys.executable, "-m", "rig_suite", "label", "serve", str(work)]
+    command = [sys.executable, "-m", "rig_suite", "label", "serve", str(work), "--trial", "3"]
     proc = subprocess.Popen(
         [*command, "--reviewer", "Ada"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
     try:
         lines = [proc.stdout.readline(), proc.stdout.readline()]
-        match = re.search(r"http://127\.0\.0\.1:(\d+)/\?token=([\w-]+)", lines[1])
+        match = re.search(r"http://127\.0\.0\.1:(\d+)/\?token=([\w-]+)&trial=3$", lines[1].strip())
         assert match, lines
         conn = http.client.HTTPConnection("127.0.0.1", int(match[1]), timeout=10)
         conn.request("GET", f"/api/session?token={match[2]}")

@@ -186,6 +186,16 @@ def test_slips_are_added_at_the_cursor_dragged_and_removed(page, work):
     )
     page.keyboard.press("Delete")
     assert len(page.evaluate("rigReview.edits()")["slips_s"]) == 1
+    page.fill("#note", "second slip seen on the camera")
+    page.press("#note", "Enter")
+    # unsaved edits stay with their trial while the reviewer looks at another
+    page.keyboard.press("ArrowRight")
+    _ready(page, 2)
+    assert page.inner_text('#trials tr[data-trial="1"]').startswith("0001 •")
+    page.keyboard.press("ArrowLeft")
+    _ready(page, 1)
+    assert len(page.evaluate("rigReview.edits()")["slips_s"]) == 1
+    assert page.input_value("#note") == "second slip seen on the camera"
     page.fill("#reviewer", "Ada")
     page.press("#reviewer", "Enter")  # the name is in; the keys are the page's again
     page.keyboard.press("a")
@@ -196,6 +206,7 @@ def test_slips_are_added_at_the_cursor_dragged_and_removed(page, work):
     assert abs(_seconds(labels, new_a) - start_s) <= 2 * SAMPLE_S
     assert abs(_seconds(labels, new_b) - (slips[0][1] + 0.25)) <= 2 * SAMPLE_S
     assert labels.failure_ns == auto.failure_ns and labels.labeller == "Ada"
+    assert labels.note == "second slip seen on the camera"
     t = read_trial(work / "trial-0001.mcap").board_t
     codes = labels.classes(t)
     assert np.count_nonzero(codes == 1) == np.count_nonzero((t >= new_a) & (t < new_b))

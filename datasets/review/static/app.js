@@ -47,7 +47,7 @@ async function show(index) {
   S.data.board_ns = S.data.timelines.board;
   for (const panel of S.data.panels) for (const trace of panel.lines) trace.t_ns = S.data.timelines[trace.timeline];
   S.trials[index] = S.data.summary;
-  S.edits = S.drafts.get(n) || fromLabels(S.data.labels);
+  S.edits = S.drafts.get(n) || { ...fromLabels(S.data.labels), note: noteOf(S.data.summary) };
   S.view = { a: S.data.span_ns[0], b: S.data.span_ns[1] };
   S.selected = null;
   S.frameShown = -1;
@@ -87,7 +87,7 @@ async function save(verdict) {
     ending_s: end === null ? null : end / 1e9,
     verdict,
     reason: verdict === "reject" ? reason : "",
-    note: $("note").value,
+    note: S.edits.note,
   };
   S.busy = true;
   try {
@@ -101,7 +101,7 @@ async function save(verdict) {
     S.trials[S.index] = answer.summary;
     S.data.summary = answer.summary;
     S.data.labels = answer.labels;
-    S.edits = fromLabels(answer.labels);
+    S.edits = { ...fromLabels(answer.labels), note: noteOf(answer.summary) };
     $("reason").value = "";
     const what = verdict === "reject" ? "rejected" : "accepted";
     const text = `trial ${pad(n)} ${what}: revision ${answer.summary.revision} by ${answer.summary.labeller}`;
@@ -137,7 +137,7 @@ function renderHeader() {
   $("dirty").hidden = !(S.edits && S.edits.dirty);
   const labelled = Boolean(S.data && S.data.labels);
   for (const id of ["accept", "reject", "revert", "add-slip"]) $(id).disabled = !labelled;
-  $("note").value = s.qa === "fail" ? "" : s.note || "";
+  $("note").value = S.edits ? S.edits.note : "";
 }
 
 function renderEditor() {
@@ -246,7 +246,18 @@ $("ending-s").addEventListener("change", () => {
   const s = Number($("ending-s").value);
   if (Number.isFinite(s) && S.edits.ending !== "held") setEnding(S.edits.ending, Math.round(s * 1e9));
 });
-$("note").addEventListener("input", () => { if (S.edits) { S.edits.dirty = true; $("dirty").hidden = false; } });
+$("note").addEventListener("input", () => {
+  if (!S.edits) return;
+  S.edits.note = $("note").value;
+  S.edits.dirty = true;
+  $("dirty").hidden = false;
+  renderTrialList();
+});
+
+// a note is kept with accepted labels; a rejection's note is its reason
+function noteOf(summary) {
+  return summary.labelled && summary.qa !== "fail" ? summary.note || "" : "";
+}
 
 function openReject() {
   if (!S.data || !S.data.labels) return;
@@ -257,9 +268,10 @@ function openReject() {
 function revert() {
   if (!S.data) return;
   S.drafts.delete(S.data.trial);
-  S.edits = fromLabels(S.data.labels);
+  S.edits = { ...fromLabels(S.data.labels), note: noteOf(S.data.summary) };
   S.selected = null;
   $("dirty").hidden = true;
+  $("note").value = S.edits.note;
   renderEditor();
   renderTrialList();
   draw();
