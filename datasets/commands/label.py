@@ -221,17 +221,26 @@ def _review(session: Path, args, console: Console) -> int:
 
 
 def _serve(session: Path, args, console: Console) -> int:
+    import signal
+
     from datasets.review.server import serve
 
+    def stop(signum, frame):
+        raise KeyboardInterrupt  # SIGTERM stops it as Ctrl-C does
+
     server = serve(session, port=args.port or 0, reviewer=args.reviewer or "")
-    with server:
-        console.print(f"reviewing {server.app.session_dir} — open this address (Ctrl-C stops):")
-        first = f"&trial={args.trial[0]}" if args.trial else ""  # the page opens on it
-        console.print(server.url + first, soft_wrap=True, highlight=False)
-        try:
-            server.serve_forever()
-        except KeyboardInterrupt:
-            console.print("stopped; the reviewed labels are in labels/")
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        with server:
+            console.print(f"reviewing {server.app.session_dir} — open this address (Ctrl-C stops):")
+            first = f"&trial={args.trial[0]}" if args.trial else ""  # the page opens on it
+            console.print(server.url + first, soft_wrap=True, highlight=False)
+            try:
+                server.serve_forever()
+            except KeyboardInterrupt:
+                console.print("stopped; the reviewed labels are in labels/")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 0
 
 

@@ -68,7 +68,7 @@ class ReviewServer:
         self._assets = static_files()
         handler = type("ReviewHandler", (_Handler,), {"server_state": self})
         try:
-            self._httpd = ThreadingHTTPServer((HOST, port), handler)
+            self._httpd = _Server((HOST, port), handler)
         except (OSError, OverflowError) as e:
             why = getattr(e, "strerror", None) or str(e)
             raise ConfigError(
@@ -102,6 +102,12 @@ class ReviewServer:
 
     def asset(self, name: str) -> bytes:
         return self._assets[name]
+
+
+class _Server(ThreadingHTTPServer):
+    # close() waits for the requests in flight, so a save under way when the server stops
+    # is finished, not cut off with the process
+    daemon_threads = False
 
 
 class _Handler(BaseHTTPRequestHandler):

@@ -335,7 +335,8 @@ def test_post_bodies_must_be_json_of_a_bounded_size(served, work):
     assert status == 409 and b"reload the trial" in data
 
 
-def test_rig_label_serve_prints_its_address_and_stops_on_ctrl_c(work):
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_rig_label_serve_prints_its_address_and_stops_on_ctrl_c_or_sigterm(work, stop):
     command = [sys.executable, "-m", "rig_suite", "label", "serve", str(work), "--trial", "3"]
     proc = subprocess.Popen(
         [*command, "--reviewer", "Ada"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
@@ -350,7 +351,7 @@ def test_rig_label_serve_prints_its_address_and_stops_on_ctrl_c(work):
         assert response.status == 200 and json.loads(response.read())["reviewer"] == "Ada"
         conn.close()
     finally:
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(stop)
         out, err = proc.communicate(timeout=20)
     assert proc.returncode == 0, err
     assert "stopped" in out
