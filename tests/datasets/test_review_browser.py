@@ -212,6 +212,26 @@ def test_slips_are_added_at_the_cursor_dragged_and_removed(page, work):
     assert np.count_nonzero(codes == 1) == np.count_nonzero((t >= new_a) & (t < new_b))
 
 
+def test_the_ending_is_changed_by_its_buttons_and_keys_and_reverted(page, work):
+    auto = read_labels(work, 1)
+    page.click('input[name="ending"][value="separation"]')
+    edits = page.evaluate("rigReview.edits()")
+    assert edits["ending"] == "separation"
+    assert edits["ending_s"] == pytest.approx(_seconds(auto, auto.failure_ns), abs=1e-9)
+    # the arrow keys still move between trials, not between the radio buttons
+    page.keyboard.press("ArrowRight")
+    _ready(page, 2)
+    page.keyboard.press("ArrowLeft")
+    _ready(page, 1)
+    assert page.evaluate("rigReview.edits()")["ending"] == "separation"  # the unsaved edit
+    page.keyboard.press("h")
+    assert page.evaluate("rigReview.edits()")["ending_s"] is None
+    assert set(page.evaluate("rigReview.classes()")) <= {0, 1}  # no ending, no end class
+    page.keyboard.press("u")
+    assert page.evaluate("rigReview.edits()")["ending"] == "failure"
+    assert read_labels(work, 1).revision == 1
+
+
 def test_labels_changed_behind_the_page_are_not_overwritten(page, work, errors):
     page.keyboard.press("a")  # no reviewer's name yet
     assert "type your name" in page.inner_text("#message")

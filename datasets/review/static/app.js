@@ -33,9 +33,7 @@ async function start() {
 
 async function show(index) {
   if (index < 0 || index >= S.trials.length) return;
-  keepDraft();
   document.body.dataset.state = "loading";
-  S.index = index;
   const n = S.trials[index].trial;
   try {
     S.data = await api(`api/trials/${n}`);
@@ -44,6 +42,7 @@ async function show(index) {
     document.body.dataset.state = "ready";
     return;
   }
+  S.index = index;
   S.data.board_ns = S.data.timelines.board;
   for (const panel of S.data.panels) for (const trace of panel.lines) trace.t_ns = S.data.timelines[trace.timeline];
   S.trials[index] = S.data.summary;
@@ -240,7 +239,8 @@ $("reject").addEventListener("click", openReject);
 $("revert").addEventListener("click", revert);
 $("reject-form").addEventListener("submit", (e) => { e.preventDefault(); save("reject"); });
 for (const radio of document.querySelectorAll("input[name=ending]")) {
-  radio.addEventListener("change", () => setEnding(radio.value));
+  // then blurred, so that the arrow keys go on moving between trials, not radio buttons
+  radio.addEventListener("change", () => { setEnding(radio.value); radio.blur(); });
 }
 $("ending-s").addEventListener("change", () => {
   const s = Number($("ending-s").value);
@@ -249,8 +249,7 @@ $("ending-s").addEventListener("change", () => {
 $("note").addEventListener("input", () => {
   if (!S.edits) return;
   S.edits.note = $("note").value;
-  S.edits.dirty = true;
-  $("dirty").hidden = false;
+  markDirty();
   renderTrialList();
 });
 
@@ -279,11 +278,13 @@ function revert() {
 
 document.addEventListener("keydown", (event) => {
   if (!S.data || event.ctrlKey || event.metaKey || event.altKey) return;
-  const typing = ["INPUT", "TEXTAREA", "SELECT"].includes(document.activeElement.tagName);
-  if (typing) {
-    const field = document.activeElement;
+  const field = document.activeElement;
+  // a focused button takes its own Enter and space
+  if (field.tagName === "BUTTON" && (event.key === "Enter" || event.key === " ")) return;
+  if (["INPUT", "TEXTAREA", "SELECT"].includes(field.tagName)) {
     if (event.key === "Escape") { field.blur(); $("reject-form").hidden = true; }
-    if (event.key === "Enter" && (field.id === "reviewer" || field.id === "note")) field.blur();
+    // Enter is done with a field (the reason's Enter submits the rejection)
+    if (event.key === "Enter" && field.id !== "reason") field.blur();
     return;
   }
   const keys = {
@@ -307,7 +308,6 @@ document.addEventListener("keydown", (event) => {
 
 window.addEventListener("resize", () => { if (S.data) resize(); });
 window.addEventListener("beforeunload", (event) => {
-  keepDraft();
   if (S.drafts.size) event.preventDefault();
 });
 

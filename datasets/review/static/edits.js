@@ -37,15 +37,17 @@ function classesOf(edits, times) {
 }
 
 function changed() {
-  S.edits.dirty = true;
-  $("dirty").hidden = false;
+  markDirty();
   renderEditor();
   renderTrialList();
   draw();
 }
 
-function keepDraft() {
-  if (S.data && S.edits && S.edits.dirty) S.drafts.set(S.data.trial, S.edits);
+// an edited trial keeps its edits, unsaved, while the reviewer looks at others
+function markDirty() {
+  S.edits.dirty = true;
+  S.drafts.set(S.data.trial, S.edits);
+  $("dirty").hidden = false;
 }
 
 function snap(ns) {
