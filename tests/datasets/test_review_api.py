@@ -163,7 +163,7 @@ def test_a_review_writes_the_next_revision_and_a_dataset_build_takes_it(tmp_path
         ({"ending_s": 1e6}, "outside trial 1"),
         ({"slips": [[-1.0, 0.5]]}, "outside trial 1"),
         ({"slips": [[2.0, 1.0]]}, "empty or reversed"),
-        ({"slips": [[1.0, 2.0], [1.5, 2.5]]}, "overlaps the one before"),
+        ({"slips": [[1.0, 2.0], [1.5, 2.5]]}, "overlap"),
         ({"ending": "held", "ending_s": 1.0}, "held has no ending time"),
         ({"ending": "separation", "ending_s": None}, "needs its time"),
         ({"verdict": "reject", "reason": "  "}, "needs the reason"),
