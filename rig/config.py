@@ -20,6 +20,7 @@ from pydantic import (
     model_validator,
 )
 
+from rig.config_sim import SimWorldConfig
 from rig.errors import ConfigError
 from trajectories import Pose, PullRanges, Workspace
 
@@ -208,20 +209,6 @@ class RecordingConfig(_Section):
     compression: Literal["zstd", "lz4", "none"] = "lz4"
     chunk_size: int = Field(1 << 20, ge=1024)
     fsync_interval_s: float = Field(1.0, gt=0)
-
-
-class SimWorldConfig(_Section):
-    """Ranges the simulated specimen and operator are drawn from, per trial."""
-
-    tomato_diameter_mm: Range = (20.0, 35.0)
-    tomato_mass_g: Range = (8.0, 20.0)
-    static_friction: Range = (0.9, 1.3)
-    kinetic_ratio: Range = (0.7, 0.85)
-    grip_force_n: Range = (1.0, 2.8)
-    string_stiffness_n_per_mm: Range = (0.03, 0.22)
-    string_slack_mm: Range = (1.0, 6.0)
-    operator_threshold_n: Range = (1.4, 3.2)
-    operator_delay_s: Range = (0.18, 0.45)
 
 
 class QaConfig(_Section):
