@@ -18,19 +18,24 @@ every threshold is a field of `AutoLabelConfig` (CLI flags or a TOML/JSON file):
    the separation, not a failure. Where the load cell never carried, a fallback: IR below
    `ir_empty_fraction` (0.1) of its level before the pull and tactile below
    `tactile_empty_counts` (20) for `empty_hold_s`.
-4. **Slip** (the fruit sliding in the grasp; the simulator's truth calls it slip above
-   0.5 mm/s): the fruit's moving away from the palm shows first in the IR reflectance
-   and the tactile FSR under it, both falling. A sample is slipping where the
-   least-squares slope over `slope_samples` (9) centred samples of IR falls faster than
-   `ir_slip_rate` (60 counts/s, about 1 mm/s of sliding near the seat) or that of
-   tactile faster than `tactile_slip_rate` (60 counts/s), while the load cell carries at
-   least `slip_min_force_n` (0.3 N). Runs closer than `merge_gap_s` (0.05 s) merge; runs
-   shorter than `min_slip_s` (0.03 s), or over which IR and tactile together fell less
-   than `min_drop_counts` (8), are noise and dropped. Slips end at the failure or the
-   separation at the latest. The slope window smears a run's start by half a window, so
-   each start is moved to the first sample at which IR or tactile has left its level
-   before the run (the median of the `slope_samples` before it) by `onset_margin_counts`
-   (3 counts, about four times the ADC noise).
+4. **Slip** (the fruit's skin sliding on the pads; the simulator's truth calls it slip
+   above 0.5 mm/s): the fruit moves away from the palm at about the arm's speed, so
+   the IR reflectance falls fast for its level, while the string stops stretching, so
+   the load cell stops rising. The pads' own shear and creep move the fruit too, but
+   at a millimetre a second or so, and with the force still rising. A sample is
+   slipping where the least-squares slope over `slope_samples` (9) centred samples of
+   IR, divided by the IR's level above `ir_floor_counts` (20), falls faster than
+   `ir_slip_rate` (1.6 per second: 15 mm/s at 20 mm from the palm), or that of tactile
+   (by its level above `tactile_floor_counts`) faster than `tactile_slip_rate` (2.5
+   per second), while the load cell carries at least `slip_min_force_n` (0.3 N) and
+   its slope over `force_slope_samples` (25) samples is below `force_rise_limit_n_s`
+   (1.0 N/s). Runs closer than `merge_gap_s` (0.05 s) merge; runs shorter than
+   `min_slip_s` (0.03 s), or over which IR and tactile together fell less than
+   `min_drop_counts` (8), are noise and dropped. Slips end at the failure or the
+   separation at the latest. The slope window smears a run's start by half a window,
+   so each start is moved to the first sample at which IR or tactile has left its
+   level before the run (the median of the `slope_samples` before it) by
+   `onset_margin_counts` (3 counts, about four times the ADC noise).
 
 On simulated sessions `rig label --score` compares the result with `/sim/truth`.
 """
@@ -47,7 +52,7 @@ from datasets.errors import DatasetError
 from datasets.labels import AUTO, TrialLabels
 from datasets.trialdata import TrialData
 
-METHOD = "force-events-ir-v1"
+METHOD = "force-events-ir-v2"
 
 
 @dataclass(frozen=True)
@@ -62,8 +67,12 @@ class AutoLabelConfig:
     ir_empty_fraction: float = 0.1
     tactile_empty_counts: float = 20.0
     slope_samples: int = 9
-    ir_slip_rate: float = 60.0
-    tactile_slip_rate: float = 60.0
+    ir_slip_rate: float = 1.6
+    tactile_slip_rate: float = 2.5
+    ir_floor_counts: float = 20.0
+    tactile_floor_counts: float = 5.0
+    force_slope_samples: int = 25
+    force_rise_limit_n_s: float = 1.0
     slip_min_force_n: float = 0.3
     merge_gap_s: float = 0.05
     min_slip_s: float = 0.03
@@ -71,8 +80,8 @@ class AutoLabelConfig:
     onset_margin_counts: float = 3.0
 
     def __post_init__(self) -> None:
-        if self.slope_samples < 3:
-            raise DatasetError("slope_samples must be at least 3")
+        if self.slope_samples < 3 or self.force_slope_samples < 3:
+            raise DatasetError("slope_samples and force_slope_samples must be at least 3")
         for f in fields(self):
             if getattr(self, f.name) < 0:
                 raise DatasetError(f"labeller threshold {f.name} must not be negative")
@@ -224,12 +233,19 @@ def _slips(t, force, ir, tactile, span_start, end_ns, cfg) -> list[tuple[int, in
     window = cfg.slope_samples | 1
     moving = np.zeros(len(t), dtype=bool)
     signals = []
-    for x, threshold in ((ir, cfg.ir_slip_rate), (tactile, cfg.tactile_slip_rate)):
+    for x, threshold, floor in (
+        (ir, cfg.ir_slip_rate, cfg.ir_floor_counts),
+        (tactile, cfg.tactile_slip_rate, cfg.tactile_floor_counts),
+    ):
         if x is None:
             continue
         signals.append(x)
+        level = np.maximum(x - floor, floor)
         with np.errstate(invalid="ignore"):
-            moving |= _slope(x, window, rate) < -threshold
+            moving |= _slope(x, window, rate) / level < -threshold
+    with np.errstate(invalid="ignore"):
+        rising = _slope(force, cfg.force_slope_samples | 1, rate) >= cfg.force_rise_limit_n_s
+    moving &= ~rising
     moving &= force >= cfg.slip_min_force_n
     moving &= (t >= span_start) & (t < end_ns)
     runs = _runs(moving)

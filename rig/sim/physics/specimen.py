@@ -34,8 +34,16 @@ class Specimen:
         return asdict(self)
 
 
-def draw_specimens(rng: np.random.Generator, ranges: SimWorldConfig, n: int) -> list[Specimen]:
-    """Draw `n` specimens, each parameter uniform in its range."""
+def draw_specimens(rng: np.random.Generator, ranges: SimWorldConfig, n: int) -> list:
+    """Draw `n` specimens: the realistic world's tomatoes, or the ideal world's ranges.
+
+    The ideal world draws each parameter uniform in its flat range, as the first world
+    did; the realistic world draws `rig.sim.physics.tomato.Tomato`s.
+    """
+    if ranges.realistic:
+        from rig.sim.physics.tomato import draw_tomatoes
+
+        return draw_tomatoes(rng, ranges, n)
 
     def u(r):
         return rng.uniform(r[0], r[1], size=n)

@@ -4,8 +4,15 @@ The world advances in fixed 1 ms steps on a virtual clock; only the thread that 
 clock (the runner's) advances it, so a seed gives the same samples every time. Devices
 register as emitters with a period; each is called at its own sample times with the
 state of the step that contains them.
+
+Two profiles (`[sim] profile`): `realistic` (the default) integrates the fruit on
+shearing pads with creep, stick-slip, rotation and settling (`contact`), on a string or
+a plant (`plant`), held by compliant fingers on a vibrating arm (`gripper`), in a lab
+whose temperature, infrared and light vary by session (`environment`); `ideal` is the
+first, clean world (`grasp`), kept byte for byte.
 """
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -13,6 +20,9 @@ import numpy as np
 
 from rig.config import RigConfig
 from rig.sim.physics import grasp
+from rig.sim.physics.contact import FruitInGrasp
+from rig.sim.physics.environment import Environment
+from rig.sim.physics.gripper import Gripper
 from rig.sim.physics.specimen import Specimen
 from trajectories import Pose, Trajectory
 
@@ -47,14 +57,33 @@ class SimWorld:
         self.trajectory: Trajectory | None = None
         self.trajectory_start_ns = 0
         self.arm_stopped = False
-        self.valve_on = False
+        self._valve_on = False
         self.magnet_on = True
-        self.grasp: grasp.GraspState | None = None
+        self.grasp: grasp.GraspState | FruitInGrasp | None = None
         self.trial_index = 0
         self.noise = np.random.default_rng([seed, 0])
         self._emitters: list[_Emitter] = []
         self._next_emit_ns = None
         self._external: tuple | None = None  # (start xyz, end xyz, t0, span) of a driven move
+        self.realistic = config.sim.realistic
+        # called every 1 ms step after the physics: a sensor's own fast internals
+        # (the IMUs' 1 kHz low-pass) that sample between their output samples
+        self.fast_hooks: list[Callable[[float], None]] = []
+        if self.realistic:
+            sim = config.sim
+            # the rig's parts are the rig's: the same for every session seed
+            self.parts_seed = sim.rig_seed
+            self.environment = Environment(sim, np.random.default_rng([seed, 2_000_001]))
+            self.hand = Gripper(
+                sim,
+                np.random.default_rng([sim.rig_seed, 1]),
+                np.random.default_rng([seed, 2_000_002]),
+            )
+            self._pos = [float(v) for v in self.gripper]
+            self._vel = [0.0, 0.0, 0.0]
+            self.accel = [0.0, 0.0, 0.0]  # rigid motion of the gripper, mm/s²
+            self.speed_mm_s = 0.0
+            self._traj_pos: list | None = None
 
     # --- devices register here -------------------------------------------------------
 
@@ -65,14 +94,28 @@ class SimWorld:
 
     # --- commands from the simulated devices -----------------------------------------
 
+    @property
+    def valve_on(self) -> bool:
+        return self._valve_on
+
+    @valve_on.setter
+    def valve_on(self, on: bool) -> None:
+        self._valve_on = on
+        if self.realistic:
+            self.hand.set_valve(on)
+
     def start_motion(self, trajectory: Trajectory) -> None:
         self.trajectory = trajectory
         self.trajectory_start_ns = self.t_ns
         self.arm_stopped = False
+        if self.realistic:
+            self._traj_pos = trajectory.positions.tolist()
 
     def stop_motion(self) -> None:
         self.arm_stopped = True
         self.trajectory = None
+        if self.realistic:
+            self.gripper = np.array(self._pos)
         self.commanded = self.commanded.with_position(self.gripper)
 
     @property
@@ -80,12 +123,30 @@ class SimWorld:
         return self.trajectory is not None
 
     def seat(self, specimen: Specimen, on_magnet: bool, trial_index: int) -> None:
-        """An operator seats a fresh tomato between the open fingers."""
-        self.grasp = grasp.seat(specimen, tuple(self.gripper), on_magnet)
+        """An operator seats a fresh tomato between the open fingers.
+
+        In the realistic world the specimen's own `mount` (plant, or a drawn fixed point
+        or magnet) wins over `on_magnet`, which is the protocol's choice.
+        """
+        mount = getattr(specimen, "mount", "protocol")
+        if mount == "protocol":
+            mount = "magnet" if on_magnet else "fixed"
+        self.seat_on(specimen, mount, trial_index)
+
+    def seat_on(self, specimen, mount: str, trial_index: int) -> None:
+        """Seat `specimen` with its string on the fixed point, the magnet, or a plant."""
+        if mount not in ("fixed", "magnet", "plant"):
+            raise ValueError(f"mount must be fixed, magnet or plant, not {mount!r}")
         self.magnet_on = True
         self.trial_index = trial_index
         # noise per trial: a re-run of trial k draws exactly what the first run drew
         self.noise = np.random.default_rng([self.seed, trial_index])
+        if not self.realistic:
+            if mount == "plant":
+                raise ValueError("the ideal world has no plant; use [sim] profile = realistic")
+            self.grasp = grasp.seat(specimen, tuple(self.gripper), mount == "magnet")
+            return
+        self.grasp = FruitInGrasp(specimen, self.config.sim, self._pos, mount)
 
     def unseat(self) -> None:
         self.grasp = None
@@ -93,14 +154,18 @@ class SimWorld:
     def set_magnet(self, on: bool) -> None:
         self.magnet_on = on
         if not on and self.grasp is not None and self.grasp.on_magnet:
-            grasp.release_anchor(self.grasp, self.t_ns)
+            if self.realistic:
+                self.grasp.release_anchor(self.t_ns)
+            else:
+                grasp.release_anchor(self.grasp, self.t_ns)
 
     # --- time ------------------------------------------------------------------------
 
     def advance_to(self, t_ns: int) -> None:
         """Integrate to `t_ns`, emitting every sample that falls on the way."""
+        step = self._step_realistic if self.realistic else self._step
         while self.t_ns + STEP_NS <= t_ns:
-            self._step()
+            step()
 
     def advance_following(self, t_ns: int, gripper_mm) -> None:
         """Integrate to `t_ns` while something outside (a fake controller) moves the gripper.
@@ -111,7 +176,7 @@ class SimWorld:
         if t_ns <= self.t_ns:
             return
         self._external = (
-            self.gripper.copy(),
+            np.array(self._pos) if self.realistic else self.gripper.copy(),
             np.asarray(gripper_mm, float),
             self.t_ns,
             t_ns - self.t_ns,
@@ -143,6 +208,49 @@ class SimWorld:
             )
         self.t_ns = t
         if self._next_emit_ns is not None and t >= self._next_emit_ns:
+            for e in self._emitters:
+                while e.next_ns() <= t:
+                    sample_ns = e.next_ns()
+                    e.count += 1
+                    e.emit(sample_ns)
+            self._next_emit_ns = min(e.next_ns() for e in self._emitters)
+
+    def _step_realistic(self) -> None:
+        t = self.t_ns + STEP_NS
+        prev = self._pos
+        if self._external is not None:
+            start, end, t0, span = self._external
+            f = min(1.0, (t - t0) / span)
+            pos = [float(start[i] + (end[i] - start[i]) * f) for i in range(3)]
+        elif self.trajectory is not None:
+            elapsed = (t - self.trajectory_start_ns) / 1e9
+            path = self._traj_pos
+            pos = path[min(max(int(round(elapsed / STEP_S)), 0), len(path) - 1)]
+            if elapsed >= self.trajectory.duration_s:
+                self.commanded = self.trajectory.end
+                self.trajectory = None
+        else:
+            pos = prev
+        vel = [(pos[i] - prev[i]) / STEP_S for i in range(3)]
+        self.accel = [(vel[i] - self._vel[i]) / STEP_S for i in range(3)]
+        self._pos, self._vel = pos, vel
+        self.speed_mm_s = math.sqrt(vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2])
+        g = self.grasp
+        hand = self.hand
+        if g is not None:
+            g.step(pos, vel, self.accel, hand.pressure, STEP_S, t)
+            between = g.specimen.diameter_mm if g.free_pos is None else None
+            carried = g.friction_n
+        else:
+            between, carried = None, 0.0
+        hand.step(STEP_S, self.speed_mm_s, self.accel, carried, between, pos[0])
+        self.t_ns = t
+        for hook in self.fast_hooks:
+            hook(STEP_S)
+        if self._next_emit_ns is not None and t >= self._next_emit_ns:
+            self.gripper = np.array(pos)
+            if self.trajectory is not None:
+                self.commanded = self.trajectory.end.with_position(pos)
             for e in self._emitters:
                 while e.next_ns() <= t:
                     sample_ns = e.next_ns()

@@ -1,9 +1,15 @@
 """The sensor board as the world drives it: three MPU6050s, IR, tension, tactile at 150 Hz.
 
 Signals are produced as the real devices would digitise them (i16 IMU counts at ±4 g /
-±500 °/s with bias and noise, 10-bit ADC counts through the paper's dividers) by
-`raw_counts`, and converted to SI by `measure`. The pty board simulator sends the same
-raw counts over the real wire format, so the real driver sees this physics too.
+±500 °/s, 10-bit ADC counts through the paper's dividers) by `raw_counts`, and converted
+to SI by `measure`. The pty board simulator sends the same raw counts over the real wire
+format, so the real driver sees this physics too.
+
+In the realistic world (the default) the counts come from the device models of
+`board_signals`, and each sample reaches the host in the USB bridge's 4 ms bursts. The
+ideal world's signals below are the first, clean ones, kept byte for byte for tests that
+need exact figures: they read the grasp's own variables (whether the fruit is held, how
+fast it slides), which is why they are not the default.
 """
 
 import math
@@ -65,6 +71,13 @@ class SimSensorBoard(SimStream):
         self._accel_bias = bias_rng.normal(0, 0.03 * units.ACCEL_LSB_PER_G, (3, 3))
         self._gyro_bias = bias_rng.normal(0, 1.5 * units.GYRO_LSB_PER_DPS, (3, 3))
         self._boot_us = int(bias_rng.integers(0, 2**31))
+        self._signals = None
+        if world.realistic:
+            from rig.sim.twins.board_signals import RealisticBoardSignals
+            from rig.sim.twins.latency import UsbBursts
+
+            self._signals = RealisticBoardSignals(world, rate_hz)
+            self._stamps = UsbBursts(world.config.sim.streams, world.seed)
         w = 2 * math.pi * RESONANCE_HZ / rate_hz
         self._res_a1 = 2 * RESONANCE_POLE * math.cos(w)
         self._res_a2 = -(RESONANCE_POLE**2)
@@ -76,6 +89,9 @@ class SimSensorBoard(SimStream):
     @property
     def bias_counts(self) -> np.ndarray:
         """This board's true IMU biases [3][6] in counts, which a calibration should find."""
+        if self._signals is not None:
+            t_s = self.world.t_ns / 1e9
+            return self._signals.imu_parts.offsets(self.world.environment.board_temperature_c(t_s))
         return np.concatenate([self._accel_bias, self._gyro_bias], axis=1)
 
     def measure(self, t_ns: int) -> BoardReading:
@@ -98,6 +114,8 @@ class SimSensorBoard(SimStream):
         """What the board digitises at `t_ns`: IMU counts [3][6] (ax..gz) and IR, tension,
         tactile ADC counts. Call once per sample period, in order: the fingers' filters and
         the world's noise advance with each call."""
+        if self._signals is not None:
+            return self._signals.raw_counts(t_ns)
         w = self.world
         g = w.grasp
         rng = w.noise

@@ -4,6 +4,10 @@ The camera sits below the gripper looking along the fingers. The tomato is a sha
 disc whose centre and size follow a pinhole model of its distance: as it slides towards
 the fingertips it moves towards the image centre and shrinks; once out of the fingers
 it is gone. Frames are rendered only while someone subscribes (a trial is recording).
+
+That is the ideal world's camera, kept byte for byte; the realistic world's (the
+default) is `camera_real`: lighting, exposure, white balance, noise, blur, occlusion and
+clutter, rendered on worker threads.
 """
 
 import cv2
@@ -11,7 +15,7 @@ import numpy as np
 
 from rig.errors import DeviceError
 from rig.features import Feature
-from rig.samples import CameraFrame
+from rig.samples import CameraFrame, Sample
 from rig.sim.physics.world import SimWorld
 from rig.sim.twins.stream import SimStream
 
@@ -46,6 +50,27 @@ class SimCamera(SimStream):
         self.features = (Feature("image", "jpeg", (height, width, 3), "", "gripper camera"),)
         self._background = _background(width, height)
         self._cache: dict[tuple, bytes] = {}
+        self._pipeline = None
+        if world.realistic:
+            from rig.sim.twins.camera_real import RealisticCameraPipeline
+
+            self._pipeline = RealisticCameraPipeline(self, world)
+
+    def _emit(self, t_ns: int) -> None:
+        if self._pipeline is None:
+            super()._emit(t_ns)
+            return
+        self._pipeline.emit(t_ns, self._connected and bool(self._subscribers))
+
+    def _publish_stamped(self, log_ns: int, publish_ns: int, frame: CameraFrame) -> None:
+        sample = Sample(self.topic, log_ns, publish_ns, frame)
+        for callback in list(self._subscribers):
+            callback(sample)
+
+    def close(self) -> None:
+        super().close()
+        if self._pipeline is not None:
+            self._pipeline.stop()
 
     def measure(self, t_ns: int) -> CameraFrame:
         g = self.world.grasp

@@ -28,6 +28,9 @@ class SimLoadCell(SimStream):
         w = self.world
         carried = w.grasp.friction_n if w.grasp is not None else 0.0
         # pulling in −X: accelerating the gripper backwards stretches the cell
-        inertia = -GRIPPER_MASS_KG * float(w.gripper_accel[0]) / 1000.0
+        if w.realistic:  # the rigid motion and the arm's vibration both
+            inertia = -GRIPPER_MASS_KG * (w.accel[0] / 1000.0 + w.hand.vibration[0])
+        else:
+            inertia = -GRIPPER_MASS_KG * float(w.gripper_accel[0]) / 1000.0
         force = carried + inertia + float(w.noise.normal(0.0, self.noise_n)) - self._offset_n
         return ForceReading(force_n=round(force, 5))

@@ -48,8 +48,16 @@ class SimStream:
     def has_subscribers(self) -> bool:
         return bool(self._subscribers)
 
+    # the realistic world's devices stamp samples as their real drivers would: a best
+    # estimate of capture time and a later receive time (`rig.sim.twins.latency`)
+    _stamps = None
+
     def _publish(self, t_ns: int, payload) -> None:
-        sample = Sample(self.topic, t_ns, t_ns, payload)
+        if self._stamps is None:
+            sample = Sample(self.topic, t_ns, t_ns, payload)
+        else:
+            log_ns, publish_ns = self._stamps(t_ns)
+            sample = Sample(self.topic, log_ns, publish_ns, payload)
         for callback in list(self._subscribers):
             callback(sample)
 

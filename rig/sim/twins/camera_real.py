@@ -1,0 +1,170 @@
+"""The realistic world's camera: what the endoscope sees each frame, and its pipeline.
+
+On the world's thread each frame fills a `scene.Shot` from the physical scene: the
+fruit's position relative to the camera (a pinhole projection), its turn and outline,
+the fingers' closing, a leaf on a plant, and the camera's own control loops (auto-
+exposure in gain steps, grey-world white balance with a lag, the exposure time that sets
+motion blur and noise). Rendering and JPEG encoding run on worker threads (OpenCV and the
+encoder release the GIL, so they use the machine's other core); frames are published in
+order, a few frames behind capture, stamped as the real driver would stamp them.
+"""
+
+import math
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import simplejpeg
+
+from rig.samples import CameraFrame
+from rig.sim.twins.latency import CameraDelays
+from rig.sim.twins.scene import (
+    CAMERA_DROP_MM,
+    FOCAL_PX_AT_720,
+    SEAT_DISTANCE_MM,
+    SceneRenderer,
+    Shot,
+)
+
+
+class RealisticCameraPipeline:
+    """Shots on the world's thread, frames from the workers, in order."""
+
+    def __init__(self, camera, world) -> None:
+        sim = world.config.sim
+        c = sim.camera
+        self.camera, self.world, self.cfg = camera, world, c
+        parts = np.random.default_rng([sim.rig_seed, 13])
+        session = np.random.default_rng([world.seed, 6_000_001])
+        env = world.environment
+        self.renderer = SceneRenderer(
+            camera.width,
+            camera.height,
+            session,
+            parts,
+            (env.light_level, env.colour_temperature_k, env.light_direction),
+        )
+        self.stamps = CameraDelays(c, parts, world.seed)
+        self.read_noise = float(parts.uniform(*c.read_noise_dn))
+        self.shot_noise = float(parts.uniform(*c.shot_noise_dn_per_dn))
+        self.target = float(session.uniform(*c.ae_target))
+        self.gain = 1.0
+        self.wb = [0.0, 0.0]
+        self.bg_luma = float(self.renderer.bg_y.mean())
+        self.bg_chroma = (
+            float(self.renderer.bg_u.mean()) - 128,
+            float(self.renderer.bg_v.mean()) - 128,
+        )
+        self._last_centre = None
+        self._pending: deque = deque()
+        self._pool: ThreadPoolExecutor | None = None
+        self._index = 0
+
+    # --- lifecycle -------------------------------------------------------------------
+
+    def start(self) -> None:
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(self.cfg.render_threads, "sim-camera")
+
+    def stop(self) -> None:
+        self._pending.clear()
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+    # --- per frame -------------------------------------------------------------------
+
+    def emit(self, t_ns: int, subscribed: bool) -> None:
+        if not subscribed:
+            self._pending.clear()
+            self._last_centre = None
+            return
+        self.start()
+        shot = self._shot()
+        seed = (self.world.seed, self.world.trial_index, shot.index)
+        self._pending.append((t_ns, self._pool.submit(self._encode, shot, seed)))
+        while len(self._pending) > self.cfg.pipeline_frames:
+            t0, future = self._pending.popleft()
+            frame = CameraFrame(
+                jpeg=future.result(), width=self.camera.width, height=self.camera.height
+            )
+            log_ns, publish_ns = self.stamps(t0)
+            self.camera._publish_stamped(log_ns, publish_ns, frame)
+
+    def _encode(self, shot: Shot, seed) -> bytes:
+        y, u, v = self.renderer.render(shot, np.random.default_rng(seed))
+        return simplejpeg.encode_jpeg_yuv_planes(y, u, v, self.camera.quality, fastdct=True)
+
+    def _shot(self) -> Shot:
+        w, cam = self.world, self.camera
+        width, height = cam.width, cam.height
+        f = FOCAL_PX_AT_720 * height / 720.0
+        g = w.grasp
+        fruit, leaf, frac, fruit_luma, fruit_chroma = None, None, 0.0, 0.0, (0.0, 0.0)
+        blur = (0.0, 0.0)
+        exposure_s = (
+            min(self.cfg.exposure_ms[1], max(self.cfg.exposure_ms[0], 12.0 * self.gain)) / 1000
+        )
+        if g is not None:
+            sp = g.specimen
+            gx, gy, gz = w._pos
+            fx, fy, fz = g.world_position(w._pos)
+            distance = SEAT_DISTANCE_MM + (fx - gx)
+            if distance > 8.0:
+                cx = width / 2 + f * (fy - gy) / distance
+                cy = height / 2 + f * (CAMERA_DROP_MM - (fz - gz)) / distance
+                r = f * sp.radius_mm / distance
+                ry = r * (1.0 - sp.ellipticity * math.cos(2.0 * g.psi))
+                if -r < cx < width + r and -r < cy < height + r:
+                    cos_psi = math.cos(g.psi)
+                    calyx = None
+                    if cos_psi < 0.25:
+                        calyx = (cx, cy - ry * math.sin(g.psi), min(1.0, (0.25 - cos_psi) / 0.8))
+                    fruit = (cx, cy, r, ry, 0.0, sp.hue, sp.saturation, sp.albedo, calyx)
+                    frac = min(1.0, math.pi * r * ry / (width * height))
+                    fruit_luma = 255 * sp.albedo * 0.8 * 0.45
+                    fruit_chroma = (-25.0, 60.0)
+                    if self._last_centre is not None:
+                        per_frame = 1.0 / cam.rate_hz
+                        share = exposure_s / per_frame
+                        blur = (
+                            (cx - self._last_centre[0]) * share,
+                            (cy - self._last_centre[1]) * share,
+                        )
+                    self._last_centre = (cx, cy)
+            if sp.leaf_in_camera and g.truss is not None:
+                sway = g.truss.position[1] - g.truss.rest[1]
+                leaf = (
+                    width * (0.2 + 0.6 * sp.leaf_position) + 4.0 * sway,
+                    height * (0.25 + 0.2 * sp.leaf_position),
+                    240 * height / 720,
+                    110 * height / 720,
+                    25.0 + 30 * sp.leaf_position,
+                )
+        if fruit is None:
+            self._last_centre = None
+        # auto-exposure: step the gain towards the target brightness
+        mean = self.gain * (self.bg_luma * (1 - frac) + fruit_luma * frac)
+        want = self.gain * (self.target / max(mean, 1.0)) ** self.cfg.ae_rate
+        if abs(math.log(want / self.gain)) > self.cfg.ae_step:
+            self.gain = min(4.0, max(0.3, want))
+        # grey-world white balance, towards cancelling the scene's mean chroma
+        k = 1.0 - math.exp(-1.0 / (cam.rate_hz * self.cfg.awb_time_constant_s))
+        for i in range(2):
+            scene = self.bg_chroma[i] * (1 - frac) + fruit_chroma[i] * frac
+            self.wb[i] += (-0.5 * scene - self.wb[i]) * k
+        closing = min(1.0, sum(w.hand.phi) / 2 / 0.16)
+        sigma = math.sqrt(self.read_noise**2 + self.shot_noise * self.target) * math.sqrt(
+            max(1.0, self.gain)
+        )
+        self._index += 1
+        return Shot(
+            self._index,
+            fruit,
+            blur,
+            closing,
+            leaf,
+            self.gain,
+            (int(round(self.wb[0])), int(round(self.wb[1]))),
+            sigma,
+        )

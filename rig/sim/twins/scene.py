@@ -1,0 +1,248 @@
+"""The realistic camera's frames: a lab scene seen through a small USB endoscope.
+
+A frame is rendered straight into the YUV 4:2:0 planes the camera's JPEG encoder takes,
+from a `Shot` that the world's thread fills at the frame's time (where the fruit is, how
+it is turned, the fingers, a leaf, the exposure). What makes segmentation as imperfect as
+on a real image:
+
+- lighting that differs per session (level, colour temperature, where the highlight sits)
+  and a background with clutter of the session's own (some of it red-brown or orange);
+- ripe-red to orange tomatoes, shaded, with a specular highlight and a green calyx that
+  turns into view as the fruit rotates; a non-round outline (`ellipticity`);
+- the fingers occluding the fruit's sides as they close; leaves on a plant;
+- auto-exposure that steps its gain towards a target brightness, white balance that
+  drifts towards grey over a second, motion blur over the exposure time;
+- sensor noise: read noise plus shot noise at the frame's gain, fresh on every frame.
+"""
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+FOCAL_PX_AT_720 = 620.0
+SEAT_DISTANCE_MM = 42.0
+CAMERA_DROP_MM = 11.0
+NOISE_PAD = 32
+
+
+@dataclass(frozen=True)
+class Shot:
+    """What one frame sees, captured on the world's thread."""
+
+    index: int
+    fruit: tuple | None  # (cx px, cy px, rx px, ry px, angle deg, hue, sat, albedo, calyx)
+    blur_px: tuple[float, float]
+    closing: float
+    leaf: tuple | None  # (cx, cy, rx, ry, angle)
+    gain: float
+    wb: tuple[float, float]
+    noise_sigma: float
+
+
+def _bgr_to_yuv(bgr) -> tuple[float, float, float]:
+    b, g, r = bgr
+    y = 0.299 * r + 0.587 * g + 0.114 * b
+    return y, 128 + 0.564 * (b - y), 128 + 0.713 * (r - y)
+
+
+def _hsv_to_bgr(h: float, s: float, v: float) -> tuple[float, float, float]:
+    px = np.uint8([[[int(h) % 180, int(min(255, s)), int(min(255, v))]]])
+    b, g, r = cv2.cvtColor(px, cv2.COLOR_HSV2BGR)[0, 0]
+    return float(b), float(g), float(r)
+
+
+class SceneRenderer:
+    """Renders `Shot`s of one session's lab into YUV planes (thread-safe per call)."""
+
+    def __init__(self, width: int, height: int, session: np.random.Generator, parts, light):
+        self.w, self.h = width, height
+        self.scale = height / 720.0
+        level, kelvin, direction = light
+        # the illuminant's colour: warm light lifts red and drops blue (rough, per session)
+        warm = (5500.0 - kelvin) / 2500.0
+        self.tint = np.array([1.0 - 0.18 * warm, 1.0, 1.0 + 0.15 * warm]) * level
+        self.highlight = direction
+        bg = self._background(session, parts)
+        yuv = cv2.cvtColor(bg, cv2.COLOR_BGR2YUV_I420)
+        self.bg_y = yuv[:height].astype(np.float32)
+        self.bg_u = yuv[height : height + height // 4].reshape(height // 2, width // 2)
+        self.bg_v = yuv[height + height // 4 :].reshape(height // 2, width // 2)
+        self._gained: dict[int, np.ndarray] = {}
+        # temporal noise: one fresh field of standard normals per frame would cost more
+        # than the whole frame; instead a bank of independent fields is offset and
+        # scaled per frame by the frame's own random draw
+        self.noise_bank = [
+            session.integers(0, 255, (height + NOISE_PAD, width + NOISE_PAD), dtype=np.uint8)
+            for _ in range(4)
+        ]
+
+    def _background(self, rng: np.random.Generator, parts) -> np.ndarray:
+        w, h = self.w, self.h
+        column = np.linspace(85, 35, h, dtype=np.float32)[:, None]
+        img = np.repeat(column, w, axis=1)
+        img = np.stack([img * 1.05, img, img * 0.92], axis=2)
+        # the stand and the session's clutter: boxes and blobs, some red-brown
+        cv2.rectangle(img, (int(w * 0.45), 0), (int(w * 0.55), int(h * 0.3)), (55, 58, 60), -1)
+        for _ in range(int(rng.integers(2, 8))):
+            colour = (
+                (
+                    float(rng.uniform(20, 60)),
+                    float(rng.uniform(40, 90)),
+                    float(rng.uniform(90, 170)),
+                )
+                if rng.random() < 0.35
+                else tuple(float(c) for c in rng.uniform(25, 130, 3))
+            )
+            x, y = int(rng.uniform(0, w)), int(rng.uniform(0, h * 0.45))
+            if rng.random() < 0.5:
+                cv2.rectangle(
+                    img,
+                    (x, y),
+                    (x + int(rng.uniform(40, 220)), y + int(rng.uniform(20, 120))),
+                    colour,
+                    -1,
+                )
+            else:
+                cv2.ellipse(
+                    img,
+                    (x, y),
+                    (int(rng.uniform(15, 90)), int(rng.uniform(10, 60))),
+                    float(rng.uniform(0, 180)),
+                    0,
+                    360,
+                    colour,
+                    -1,
+                )
+        img = cv2.GaussianBlur(img, (0, 0), 9)  # out of focus beyond the fingers
+        # the lens's vignetting (per camera)
+        yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+        r2 = ((xx - w / 2) / (w / 2)) ** 2 + ((yy - h / 2) / (h / 2)) ** 2
+        vignette = 1.0 - float(parts.uniform(0.15, 0.35)) * r2 / 2
+        img *= vignette[:, :, None] * self.tint[None, None, :]
+        return np.clip(img, 0, 255).astype(np.uint8)
+
+    def _gained_bg(self, gain: float) -> np.ndarray:
+        key = int(round(gain * 200))
+        y = self._gained.get(key)
+        if y is None:
+            y = np.clip(self.bg_y * (key / 200.0), 0, 255).astype(np.uint8)
+            if len(self._gained) > 64:
+                self._gained.clear()
+            self._gained[key] = y
+        return y
+
+    def render(self, shot: Shot, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+        """The Y, U, V planes of `shot`; `rng` is this frame's own draw."""
+        w, h = self.w, self.h
+        y = self._gained_bg(shot.gain).copy()
+        du, dv = shot.wb
+        u = cv2.add(self.bg_u, du) if du >= 0 else cv2.subtract(self.bg_u, -du)
+        v = cv2.add(self.bg_v, dv) if dv >= 0 else cv2.subtract(self.bg_v, -dv)
+        g = shot.gain
+        if shot.fruit is not None:
+            self._fruit(y, u, v, shot, g)
+        if shot.leaf is not None:
+            cx, cy, rx, ry, ang = shot.leaf
+            yy, uu, vv = _bgr_to_yuv((40 * g, 120 * g, 60 * g))
+            cv2.ellipse(y, (int(cx), int(cy)), (int(rx), int(ry)), ang, 0, 360, yy, -1)
+            cv2.ellipse(
+                u, (int(cx) // 2, int(cy) // 2), (int(rx) // 2, int(ry) // 2), ang, 0, 360, uu, -1
+            )
+            cv2.ellipse(
+                v, (int(cx) // 2, int(cy) // 2), (int(rx) // 2, int(ry) // 2), ang, 0, 360, vv, -1
+            )
+        # the fingers, occluding the sides as they close
+        gap = int((330 - 90 * shot.closing) * w / 1280)
+        cx = w // 2
+        for side in (-1, 1):
+            inner = cx + side * gap
+            outer = 0 if side < 0 else w
+            pts = np.array(
+                [[outer, 0], [inner, int(0.15 * h)], [inner + side * 40, h], [outer, h]], np.int32
+            )
+            shade = min(255.0, 100 * g)
+            cv2.fillPoly(y, [pts], shade)
+            cv2.fillPoly(y, [pts + [side * 8, 0]], min(255.0, 150 * g))
+            half = pts // 2
+            cv2.fillPoly(u, [half], 126)
+            cv2.fillPoly(v, [half], 128)
+        # sensor noise at this frame's gain: zero-mean, from a shifted bank field
+        field = self.noise_bank[int(rng.integers(0, len(self.noise_bank)))]
+        oy, ox = (int(v_) for v_ in rng.integers(0, NOISE_PAD, 2))
+        amp = max(1, int(round(shot.noise_sigma * math.sqrt(12))))
+        noise = cv2.multiply(field[oy : oy + h, ox : ox + w], amp / 255.0, dtype=cv2.CV_8U)
+        y = cv2.add(y, noise)
+        y = cv2.subtract(y, amp // 2)
+        return y, u, v
+
+    def _fruit(self, y, u, v, shot: Shot, g: float) -> None:
+        cx, cy, rx, ry, ang, hue, sat, albedo, calyx = shot.fruit
+        bx, by = shot.blur_px
+        body = _hsv_to_bgr(hue, sat, 255 * albedo * g * 0.8)
+        lit = _hsv_to_bgr(hue, sat * 0.9, 255 * min(1.0, albedo * g * 1.05))
+        x0, y0 = int(cx - rx - abs(bx) - 4), int(cy - ry - abs(by) - 4)
+        x1, y1 = int(cx + rx + abs(bx) + 4), int(cy + ry + abs(by) + 4)
+        x0, y0 = max(0, x0 & ~1), max(0, y0 & ~1)
+        x1, y1 = min(self.w, x1 | 1), min(self.h, y1 | 1)
+        if x1 - x0 < 4 or y1 - y0 < 4:
+            return
+        roi_y, roi_u, roi_v = (
+            y[y0:y1, x0:x1],
+            u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+            v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+        )
+        mask = np.zeros(roi_y.shape, np.uint8)
+        centre = (int(cx - x0), int(cy - y0))
+        axes = (max(1, int(rx)), max(1, int(ry)))
+        cv2.ellipse(mask, centre, axes, ang, 0, 360, 255, -1, cv2.LINE_AA)
+        layer_y = np.empty(roi_y.shape, np.uint8)
+        yb, ub, vb = _bgr_to_yuv(body)
+        yl, ul, vl = _bgr_to_yuv(lit)
+        layer_y[:] = int(yb)
+        off = int(self.highlight * rx * 0.4)
+        cv2.ellipse(
+            layer_y,
+            (centre[0] + off, centre[1] - axes[1] // 6),
+            (int(axes[0] * 0.78), int(axes[1] * 0.78)),
+            ang,
+            0,
+            360,
+            int(yl),
+            -1,
+            cv2.LINE_AA,
+        )
+        cv2.circle(
+            layer_y,
+            (centre[0] + 2 * off - axes[0] // 4, centre[1] - axes[1] // 3),
+            max(2, axes[0] // 7),
+            min(255, int(230 * g)),
+            -1,
+            cv2.LINE_AA,
+        )
+        if calyx is not None:
+            kx, ky, kvis = calyx
+            cv2.ellipse(
+                layer_y,
+                (int(kx - x0), int(ky - y0)),
+                (max(2, int(axes[0] * 0.22)), max(2, int(axes[1] * 0.1 * kvis + 1))),
+                0,
+                0,
+                360,
+                int(70 * g),
+                -1,
+            )
+        if abs(bx) + abs(by) >= 2:
+            k = (max(1, int(abs(bx))), max(1, int(abs(by))))
+            mask = cv2.blur(mask, k)
+            layer_y = cv2.blur(layer_y, k)
+        alpha = mask.astype(np.float32) / 255.0
+        roi_y[:] = (roi_y * (1 - alpha) + layer_y * alpha).astype(np.uint8)
+        small = alpha[::2, ::2][: roi_u.shape[0], : roi_u.shape[1]]
+        roi_u[: small.shape[0], : small.shape[1]] = (
+            roi_u[: small.shape[0], : small.shape[1]] * (1 - small) + ub * small
+        ).astype(np.uint8)
+        roi_v[: small.shape[0], : small.shape[1]] = (
+            roi_v[: small.shape[0], : small.shape[1]] * (1 - small) + vb * small
+        ).astype(np.uint8)
