@@ -87,6 +87,14 @@ class GraspConfig(_Section):
     # knobby texture: knob spacing (mm) and the friction ripple it gives (fraction)
     knob_spacing_mm: Range = (1.8, 3.0)
     knob_ripple: Range = (0.06, 0.16)
+    # the fingers converge towards their tips: the grip rises by up to this fraction as
+    # the fruit slides out, before it falls off past the tips (estimate from the
+    # fingers' curvature and a fruit's shape), so a slip can arrest
+    wedge_gain: Range = (0.1, 0.7)
+    # wet and dry patches, rows of knobs: the static friction varies along the finger
+    # by this fraction, over this wavelength (estimate)
+    friction_patchiness: Range = (0.05, 0.2)
+    patch_length_mm: Range = (3.0, 8.0)
     # the viscous part of silicone friction (N·s/mm): a slip creeps rather than jumps
     sliding_damping_n_s_per_mm: float = Field(0.04, ge=0)
     # the operator's seat: along the finger (+ towards the tips) and the calyx angle
@@ -118,7 +126,8 @@ class StringConfig(_Section):
 class OperatorConfig(_Section):
     """The simulated operator who fires the release when tension looks high."""
 
-    threshold_n: Range = (1.4, 3.2)
+    # "when tension was high" (paper): sometimes only once the fruit has begun to move
+    threshold_n: Range = (1.4, 4.5)
     delay_s: Range = (0.18, 0.45)
 
 

@@ -175,7 +175,13 @@ class FruitInGrasp:
 
         # normal force: the valve's pressure, less as the fruit slides out past the tips
         pos = self.contact_pos_mm
-        contact = 1.0 - (max(0.0, pos) / self.exit_mm) ** 4 if pos < self.exit_mm else 0.0
+        if pos < self.exit_mm:
+            out = max(0.0, pos) / self.exit_mm
+            # the converging fingers grip harder towards the tips, until the fruit's
+            # centre nears them and the contact falls away
+            contact = (1.0 + sp.wedge_gain * out) * (1.0 - out**6)
+        else:
+            contact = 0.0
         n = pressure * sp.grip_force_n * max(0.0, contact)
         self.normal_n = n
         if pressure > 0.5:
@@ -187,7 +193,7 @@ class FruitInGrasp:
             return  # held by the stand's mount, nothing pulls: at rest
 
         # the fruit on its sheared pads
-        k = sp.pad_shear_n_per_mm * max(contact, 0.05)
+        k = sp.pad_shear_n_per_mm * max(min(contact, 1.0), 0.05)
         shear = self.x - self.u_mm - self.settle_mm
         carried = k * shear + self.pad_damping * (self.v - self.u_speed_mm_s)
         drive = fx - self.m_kg * gripper_accel[0] / 1000.0
@@ -198,7 +204,10 @@ class FruitInGrasp:
 
         # the interface: creep below the static limit, kinetic sliding above it
         demand = k * (self.x - self.u_mm - self.settle_mm)
-        static = 2.0 * sp.static_friction * n
+        patch = 1.0 + sp.friction_patchiness * math.sin(
+            2 * math.pi * self.u_mm / sp.patch_length_mm + sp.patch_phase
+        )
+        static = 2.0 * sp.static_friction * patch * n
         if not self.sliding:
             ratio = abs(demand) / static if static > 0 else 10.0
             if ratio <= 1.0:
@@ -213,7 +222,7 @@ class FruitInGrasp:
                 self.sliding = True
         if self.sliding:
             ripple = 1.0 + sp.knob_ripple * math.sin(2 * math.pi * self.u_mm / sp.knob_spacing_mm)
-            kinetic = 2.0 * sp.kinetic_friction * n * ripple
+            kinetic = 2.0 * sp.kinetic_friction * patch * n * ripple
             direction = math.copysign(1.0, self.u_speed_mm_s if self.u_speed_mm_s else demand)
             target = self.x - self.settle_mm - direction * kinetic / k
             speed = (target - self.u_mm) / (dt + self.sliding_damping / k)

@@ -78,61 +78,72 @@ class Gripper:
         along the axis, and a fruit of diameter `fruit_between` (mm) between them."""
         self.t_s += dt
         target = self.supply if self.valve_on else 0.0
-        self.pressure += (target - self.pressure) * min(1.0, dt / self.tau_p)
+        p = self.pressure + (target - self.pressure) * min(1.0, dt / self.tau_p)
+        self.pressure = p
 
         # closing: to the fruit, or to each other; fast once the fruit has gone
         if fruit_between is not None:
             blocked = max(0.0, (self.open_gap - fruit_between) / (2 * self.length))
-            tau = self.tau_p
+            k = min(1.0, dt / self.tau_p)
         else:
-            blocked, tau = self.empty_close, 0.012
-        for i in range(2):
-            goal = min(self.pressure, 1.0) * blocked
-            rate = (goal - self.phi[i]) * min(1.0, dt / tau) / dt
-            self.phi_rate[i] = rate
-            self.phi[i] += rate * dt
-            if fruit_between is None and self.phi[i] >= self.empty_close - 1e-3 and rate > 5.0:
-                self.shocks.append((self.t_s, 0.4 * rate))  # the fingertips meet
+            blocked, k = self.empty_close, min(1.0, dt / 0.012)
+        goal = min(p, 1.0) * blocked
+        phi, phi_rate = self.phi, self.phi_rate
+        for i in (0, 1):
+            rate = (goal - phi[i]) * k / dt
+            phi_rate[i] = rate
+            phi[i] += rate * dt
+        if fruit_between is None and rate > 5.0 and phi[0] >= self.empty_close - 1e-3:
+            self.shocks.append((self.t_s, 0.4 * rate))  # the fingertips meet
 
         # bending under the axial load and the cable's tug (which follows the arm's x)
-        for i in range(2):
+        theta, theta_rate = self.theta, self.theta_rate
+        half = 0.5 * carried_n
+        for i in (0, 1):
             tug = self.tug_n[i] * math.sin(x_mm / 40.0 + self.tug_phase[i])
-            rest = (0.5 * carried_n + tug) / self.bend[i]
-            w, z = self.wn[i], self.zeta[i]
-            acc = w * w * (rest - self.theta[i]) - 2 * z * w * self.theta_rate[i]
-            self.theta_rate[i] += acc * dt
-            self.theta[i] += self.theta_rate[i] * dt
+            w = self.wn[i]
+            acc = (
+                w * w * ((half + tug) / self.bend[i] - theta[i])
+                - 2 * self.zeta[i] * w * theta_rate[i]
+            )
+            theta_rate[i] += acc * dt
+            theta[i] += theta_rate[i] * dt
             self.theta_accel[i] = acc
 
         # the arm: speed harmonics and the structural mode rung by acceleration changes
         scale = speed_mm_s / 20.0
-        vib = [0.0, 0.0, 0.0]
+        vx = vy = vz = 0.0
         if scale > 0.01:
+            step = 2 * math.pi * self.vib_f1 * scale * dt
+            amp0 = self.vib_amp * scale
+            phase = self.vib_phase
             for h, d in enumerate(self.vib_dirs):
-                self.vib_phase[h] += 2 * math.pi * self.vib_f1 * (h + 1) * scale * dt
-                amp = self.vib_amp * scale * self.vib_weights[h] * math.sin(self.vib_phase[h])
-                vib[0] += amp * d[0]
-                vib[1] += amp * d[1]
-                vib[2] += amp * d[2]
+                phase[h] += step * (h + 1)
+                amp = amp0 * self.vib_weights[h] * math.sin(phase[h])
+                vx += amp * d[0]
+                vy += amp * d[1]
+                vz += amp * d[2]
         w, z = self.mode_w, self.mode_zeta
-        for i in range(3):
+        mode, mode_rate = self.mode, self.mode_rate
+        out = [vx, vy, vz]
+        for i in (0, 1, 2):
             # the structure follows a third of the commanded acceleration, with lag
-            goal = 0.3 * accel_mm_s2[i] / 1000.0
-            acc = w * w * (goal - self.mode[i]) - 2 * z * w * self.mode_rate[i]
-            self.mode_rate[i] += acc * dt
-            self.mode[i] += self.mode_rate[i] * dt
-            vib[i] += self.mode[i] - goal
-        # shocks ring the body along its axes
-        alive = []
-        for start, amp in self.shocks:
-            age = self.t_s - start
-            if age < 6 * self.shock_decay:
-                alive.append((start, amp))
-                ring = amp * math.exp(-age / self.shock_decay) * math.sin(self.shock[1] * age)
-                vib[0] += 0.6 * ring
-                vib[2] += ring
-        self.shocks = alive
-        self.vibration = vib
+            goal_a = 0.0003 * accel_mm_s2[i]
+            acc = w * w * (goal_a - mode[i]) - 2 * z * w * mode_rate[i]
+            mode_rate[i] += acc * dt
+            mode[i] += mode_rate[i] * dt
+            out[i] += mode[i] - goal_a
+        if self.shocks:  # shocks ring the body along its axes
+            alive = []
+            for start, amp in self.shocks:
+                age = self.t_s - start
+                if age < 6 * self.shock_decay:
+                    alive.append((start, amp))
+                    ring = amp * math.exp(-age / self.shock_decay) * math.sin(self.shock[1] * age)
+                    out[0] += 0.6 * ring
+                    out[2] += ring
+            self.shocks = alive
+        self.vibration = out
 
     def gravity_on_finger(self, i: int) -> float:
         """How much of the closing angle gravity sees (the closing axis is tilted)."""

@@ -38,6 +38,10 @@ class Tomato:
     creep_speed_at_limit_mm_s: float
     knob_spacing_mm: float
     knob_ripple: float
+    wedge_gain: float
+    friction_patchiness: float
+    patch_length_mm: float
+    patch_phase: float
     seat_offset_mm: float
     calyx_misalignment_deg: float
     settle_mm: float
@@ -134,6 +138,10 @@ def draw_tomatoes(rng: np.random.Generator, cfg: SimWorldConfig, n: int) -> list
                 creep_speed_at_limit_mm_s=round(u(g.creep_speed_at_limit_mm_s), 4),
                 knob_spacing_mm=round(u(g.knob_spacing_mm), 4),
                 knob_ripple=round(u(g.knob_ripple), 4),
+                wedge_gain=round(u(g.wedge_gain), 4),
+                friction_patchiness=round(u(g.friction_patchiness), 4),
+                patch_length_mm=round(u(g.patch_length_mm), 3),
+                patch_phase=round(u((0.0, 2 * math.pi)), 4),
                 seat_offset_mm=round(u(g.seat_offset_mm), 3),
                 calyx_misalignment_deg=round(u(g.calyx_misalignment_deg), 2),
                 settle_mm=round(u(g.settle_mm), 3),

@@ -16,6 +16,7 @@ on a real image:
 """
 
 import math
+import threading
 from dataclasses import dataclass
 
 import cv2
@@ -70,6 +71,8 @@ class SceneRenderer:
         self.bg_u = yuv[height : height + height // 4].reshape(height // 2, width // 2)
         self.bg_v = yuv[height + height // 4 :].reshape(height // 2, width // 2)
         self._gained: dict[int, np.ndarray] = {}
+        self._noise: dict[int, list[np.ndarray]] = {}
+        self._lock = threading.Lock()
         # temporal noise: one fresh field of standard normals per frame would cost more
         # than the whole frame; instead a bank of independent fields is offset and
         # scaled per frame by the frame's own random draw
@@ -125,13 +128,14 @@ class SceneRenderer:
 
     def _gained_bg(self, gain: float) -> np.ndarray:
         key = int(round(gain * 200))
-        y = self._gained.get(key)
-        if y is None:
-            y = np.clip(self.bg_y * (key / 200.0), 0, 255).astype(np.uint8)
-            if len(self._gained) > 64:
-                self._gained.clear()
-            self._gained[key] = y
-        return y
+        with self._lock:
+            y = self._gained.get(key)
+            if y is None:
+                y = np.clip(self.bg_y * (key / 200.0), 0, 255).astype(np.uint8)
+                if len(self._gained) > 64:
+                    self._gained.clear()
+                self._gained[key] = y
+            return y
 
     def render(self, shot: Shot, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
         """The Y, U, V planes of `shot`; `rng` is this frame's own draw."""
@@ -169,80 +173,111 @@ class SceneRenderer:
             cv2.fillPoly(u, [half], 126)
             cv2.fillPoly(v, [half], 128)
         # sensor noise at this frame's gain: zero-mean, from a shifted bank field
-        field = self.noise_bank[int(rng.integers(0, len(self.noise_bank)))]
-        oy, ox = (int(v_) for v_ in rng.integers(0, NOISE_PAD, 2))
         amp = max(1, int(round(shot.noise_sigma * math.sqrt(12))))
-        noise = cv2.multiply(field[oy : oy + h, ox : ox + w], amp / 255.0, dtype=cv2.CV_8U)
-        y = cv2.add(y, noise)
+        bank = self._noise_at(amp)
+        field = bank[int(rng.integers(0, len(bank)))]
+        oy, ox = (int(v_) for v_ in rng.integers(0, NOISE_PAD, 2))
+        y = cv2.add(y, field[oy : oy + h, ox : ox + w])
         y = cv2.subtract(y, amp // 2)
         return y, u, v
 
+    def _noise_at(self, amp: int) -> list[np.ndarray]:
+        """The bank's fields scaled to uniform noise of width `amp` (σ = amp/√12)."""
+        with self._lock:
+            bank = self._noise.get(amp)
+            if bank is None:
+                bank = [cv2.multiply(f, amp / 255.0, dtype=cv2.CV_8U) for f in self.noise_bank]
+                self._noise[amp] = bank
+            return bank
+
     def _fruit(self, y, u, v, shot: Shot, g: float) -> None:
         cx, cy, rx, ry, ang, hue, sat, albedo, calyx = shot.fruit
-        bx, by = shot.blur_px
-        body = _hsv_to_bgr(hue, sat, 255 * albedo * g * 0.8)
-        lit = _hsv_to_bgr(hue, sat * 0.9, 255 * min(1.0, albedo * g * 1.05))
-        x0, y0 = int(cx - rx - abs(bx) - 4), int(cy - ry - abs(by) - 4)
-        x1, y1 = int(cx + rx + abs(bx) + 4), int(cy + ry + abs(by) + 4)
-        x0, y0 = max(0, x0 & ~1), max(0, y0 & ~1)
-        x1, y1 = min(self.w, x1 | 1), min(self.h, y1 | 1)
-        if x1 - x0 < 4 or y1 - y0 < 4:
-            return
-        roi_y, roi_u, roi_v = (
-            y[y0:y1, x0:x1],
-            u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
-            v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
-        )
-        mask = np.zeros(roi_y.shape, np.uint8)
-        centre = (int(cx - x0), int(cy - y0))
+        body = _bgr_to_yuv(_hsv_to_bgr(hue, sat, 255 * albedo * g * 0.8))
+        lit = _bgr_to_yuv(_hsv_to_bgr(hue, sat * 0.9, 255 * min(1.0, albedo * g * 1.05)))
+        centre = (int(cx), int(cy))
         axes = (max(1, int(rx)), max(1, int(ry)))
-        cv2.ellipse(mask, centre, axes, ang, 0, 360, 255, -1, cv2.LINE_AA)
-        layer_y = np.empty(roi_y.shape, np.uint8)
-        yb, ub, vb = _bgr_to_yuv(body)
-        yl, ul, vl = _bgr_to_yuv(lit)
-        layer_y[:] = int(yb)
+        half_c, half_a = (
+            (centre[0] // 2, centre[1] // 2),
+            (max(1, axes[0] // 2), max(1, axes[1] // 2)),
+        )
+        aa = cv2.LINE_AA
+        cv2.ellipse(y, centre, axes, ang, 0, 360, int(body[0]), -1, aa)
+        cv2.ellipse(u, half_c, half_a, ang, 0, 360, int(body[1]), -1, aa)
+        cv2.ellipse(v, half_c, half_a, ang, 0, 360, int(body[2]), -1, aa)
         off = int(self.highlight * rx * 0.4)
+        lit_c = (centre[0] + off, centre[1] - axes[1] // 6)
+        lit_a = (int(axes[0] * 0.78), int(axes[1] * 0.78))
+        cv2.ellipse(y, lit_c, lit_a, ang, 0, 360, int(lit[0]), -1, aa)
         cv2.ellipse(
-            layer_y,
-            (centre[0] + off, centre[1] - axes[1] // 6),
-            (int(axes[0] * 0.78), int(axes[1] * 0.78)),
+            u,
+            (lit_c[0] // 2, lit_c[1] // 2),
+            (lit_a[0] // 2, lit_a[1] // 2),
             ang,
             0,
             360,
-            int(yl),
+            int(lit[1]),
             -1,
-            cv2.LINE_AA,
+        )
+        cv2.ellipse(
+            v,
+            (lit_c[0] // 2, lit_c[1] // 2),
+            (lit_a[0] // 2, lit_a[1] // 2),
+            ang,
+            0,
+            360,
+            int(lit[2]),
+            -1,
         )
         cv2.circle(
-            layer_y,
+            y,
             (centre[0] + 2 * off - axes[0] // 4, centre[1] - axes[1] // 3),
             max(2, axes[0] // 7),
             min(255, int(230 * g)),
             -1,
-            cv2.LINE_AA,
+            aa,
         )
         if calyx is not None:
             kx, ky, kvis = calyx
-            cv2.ellipse(
-                layer_y,
-                (int(kx - x0), int(ky - y0)),
+            kc, ka = (
+                (int(kx), int(ky)),
                 (max(2, int(axes[0] * 0.22)), max(2, int(axes[1] * 0.1 * kvis + 1))),
+            )
+            green = _bgr_to_yuv((40 * g, 110 * g, 50 * g))
+            cv2.ellipse(y, kc, ka, 0, 0, 360, int(green[0]), -1)
+            cv2.ellipse(
+                u,
+                (kc[0] // 2, kc[1] // 2),
+                (max(1, ka[0] // 2), max(1, ka[1] // 2)),
                 0,
                 0,
                 360,
-                int(70 * g),
+                int(green[1]),
                 -1,
             )
+            cv2.ellipse(
+                v,
+                (kc[0] // 2, kc[1] // 2),
+                (max(1, ka[0] // 2), max(1, ka[1] // 2)),
+                0,
+                0,
+                360,
+                int(green[2]),
+                -1,
+            )
+        bx, by = shot.blur_px
         if abs(bx) + abs(by) >= 2:
-            k = (max(1, int(abs(bx))), max(1, int(abs(by))))
-            mask = cv2.blur(mask, k)
-            layer_y = cv2.blur(layer_y, k)
-        alpha = mask.astype(np.float32) / 255.0
-        roi_y[:] = (roi_y * (1 - alpha) + layer_y * alpha).astype(np.uint8)
-        small = alpha[::2, ::2][: roi_u.shape[0], : roi_u.shape[1]]
-        roi_u[: small.shape[0], : small.shape[1]] = (
-            roi_u[: small.shape[0], : small.shape[1]] * (1 - small) + ub * small
-        ).astype(np.uint8)
-        roi_v[: small.shape[0], : small.shape[1]] = (
-            roi_v[: small.shape[0], : small.shape[1]] * (1 - small) + vb * small
-        ).astype(np.uint8)
+            # motion blur over the exposure: the fruit smears along its image velocity
+            x0 = max(0, int(cx - rx - abs(bx) - 4)) & ~1
+            y0 = max(0, int(cy - ry - abs(by) - 4)) & ~1
+            x1 = min(self.w, int(cx + rx + abs(bx) + 6)) & ~1
+            y1 = min(self.h, int(cy + ry + abs(by) + 6)) & ~1
+            if x1 - x0 >= 4 and y1 - y0 >= 4:
+                k = (max(1, int(abs(bx))), max(1, int(abs(by))))
+                y[y0:y1, x0:x1] = cv2.blur(y[y0:y1, x0:x1], k)
+                kh = (max(1, k[0] // 2), max(1, k[1] // 2))
+                u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2] = cv2.blur(
+                    u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2], kh
+                )
+                v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2] = cv2.blur(
+                    v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2], kh
+                )
