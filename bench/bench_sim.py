@@ -5,11 +5,14 @@ simulated rig (`rig.config.load_rig(None)`: camera 1280x720 JPEG at 30 fps), eac
 fixed seed into a temporary session folder, exactly as `rig run` does but with the runner
 in the main thread: `prepare_run`, `rig.connect()`, `runner.run()`, `rig.close()`.
 
-Every protocol is measured twice in the same run:
+Every protocol is measured three times in the same run:
 
-* cache on  - the default: the simulated camera reuses the JPEG bytes of a scene that has
-  not changed since it was last rendered;
-* cache off - `rig.camera.cache_frames = False`: every frame is rendered and re-encoded.
+* realistic - the default world (`[sim] profile = "realistic"`): every frame different
+  (fresh sensor noise, exposure and balance), rendered and encoded on worker threads;
+* ideal, cache on - the first, clean world: its camera reuses the JPEG bytes of a scene
+  that has not changed since it was last rendered (the baseline the realistic world
+  must not be slower than);
+* ideal, cache off - `rig.camera.cache_frames = False`: every frame rendered and encoded.
 
 For each it reports the wall seconds of the run (connect .. close; `prepare_run`, which
 draws and plans the schedule, is timed separately; an untimed one-trial warm-up run goes
@@ -17,8 +20,9 @@ first so that lazy imports are not counted), the simulated seconds (the session
 clock at the end; it starts at 0), the recorded seconds (the sum of the trials'
 `duration_s`), simulated/wall and recorded/wall ("x real time"), and the wall time a
 50-trial session would take, extrapolated per trial (for the README's main job, `rig run
---protocol slip --n 50`, from the slip runs). Target: >= 10x real time
-(simulated seconds per wall second) with the camera at full size.
+--protocol slip --n 50`, from the slip runs). Target: the realistic world at >= 20x
+real time (simulated seconds per wall second) with the camera at full size, and no slower
+than the ideal world with its cache in the same run.
 
 Run from the repository root:
 
@@ -44,7 +48,7 @@ from rig.config import load_rig
 RESULTS = Path(__file__).resolve().parent / "results"
 PROTOCOLS = ("slip", "pick")
 SESSION_TRIALS = 50  # the size of session the extrapolation is for
-TARGET_X_REALTIME = 10.0
+TARGET_X_REALTIME = 20.0
 
 
 def machine() -> dict:
@@ -76,9 +80,17 @@ def machine() -> dict:
     }
 
 
-def run_once(protocol: str, trials: int, seed: int, cache_frames: bool) -> dict:
+MODES = ("realistic", "ideal_cache_on", "ideal_cache_off")
+
+
+def run_once(protocol: str, trials: int, seed: int, mode: str) -> dict:
     """One session of `trials` trials; returns its timings and counts."""
     config, source = load_rig(None)
+    if mode != "realistic":
+        config = config.model_copy(
+            update={"sim": config.sim.model_copy(update={"profile": "ideal"})}
+        )
+    cache_frames = mode == "ideal_cache_on"
     cam = config.camera
     with tempfile.TemporaryDirectory(prefix="bench-sim-") as tmp:
         t0 = time.perf_counter()
@@ -86,16 +98,19 @@ def run_once(protocol: str, trials: int, seed: int, cache_frames: bool) -> dict:
         prepare_s = time.perf_counter() - t0
         rig = prepared.rig
         camera = rig.camera
-        assert (camera.width, camera.height) == (1280, 720), "the camera must be at full size"
+        if (camera.width, camera.height) != (1280, 720):
+            raise SystemExit("the camera must be at full size")
         camera.cache_frames = cache_frames
-        # Count real renders (JPEG encodes) without changing what the camera does.
-        render, renders = camera._render, [0]
+        renders = [0]
+        if mode != "realistic":
+            # Count real renders (JPEG encodes) without changing what the camera does.
+            render = camera._render
 
-        def counting_render(key):
-            renders[0] += 1
-            return render(key)
+            def counting_render(key):
+                renders[0] += 1
+                return render(key)
 
-        camera._render = counting_render
+            camera._render = counting_render
         t1 = time.perf_counter()
         rig.connect()
         try:
@@ -106,11 +121,14 @@ def run_once(protocol: str, trials: int, seed: int, cache_frames: bool) -> dict:
         simulated_s = rig.clock.now_ns() / 1e9
     recorded_s = sum(r.duration_s for r in results)
     frames = sum(r.stats.messages.get("/camera/image", 0) for r in results)
+    if mode == "realistic":
+        renders[0] = frames  # every frame is rendered and encoded
     messages = sum(sum(r.stats.messages.values()) for r in results)
     dropped = sum(sum(r.stats.dropped.values()) for r in results)
     per_trial_s = (prepare_s + wall_s) / trials
     return {
         "protocol": protocol,
+        "mode": mode,
         "cache_frames": cache_frames,
         "trials": trials,
         "completed": sum(r.status == "complete" for r in results),
@@ -145,23 +163,24 @@ def main(argv=None) -> int:
         p.error("--trials must be at least 1")
 
     # Warm-up, not reported: the first prepare_run pays for lazy imports (toppra, cv2, ...).
-    run_once(PROTOCOLS[0], 1, args.seed, True)
+    for mode in ("realistic", "ideal_cache_on"):
+        run_once(PROTOCOLS[0], 1, args.seed, mode)
     runs = []
-    # Alternate the order so that a slow patch of a noisy machine does not favour one mode.
+    # Rotate the order so that a slow patch of a noisy machine does not favour one mode.
     for i, protocol in enumerate(PROTOCOLS):
-        order = (True, False) if i % 2 == 0 else (False, True)
-        for cache in order:
-            r = run_once(protocol, args.trials, args.seed, cache)
+        order = MODES[i % 3 :] + MODES[: i % 3]
+        for mode in order:
+            r = run_once(protocol, args.trials, args.seed, mode)
             runs.append(r)
             print(
-                f"  {protocol:4} cache {'on ' if cache else 'off'}: {r['wall_s']:.2f} s wall, "
+                f"  {protocol:4} {mode:15}: {r['wall_s']:.2f} s wall, "
                 f"{r['x_realtime_simulated']:.1f}x real time, outcomes {r['outcomes']}",
                 flush=True,
             )
 
     totals = {}
-    for cache in (True, False):
-        rs = [r for r in runs if r["cache_frames"] is cache]
+    for mode in MODES:
+        rs = [r for r in runs if r["mode"] == mode]
         wall = sum(r["wall_s"] for r in rs)
         prep = sum(r["prepare_s"] for r in rs)
         sim = sum(r["simulated_s"] for r in rs)
@@ -169,7 +188,7 @@ def main(argv=None) -> int:
         trials = sum(r["trials"] for r in rs)
         slip = [r for r in rs if r["protocol"] == "slip"]
         x = sim / wall
-        totals["cache_on" if cache else "cache_off"] = {
+        totals[mode] = {
             "trials": trials,
             "prepare_s": round(prep, 3),
             "wall_s": round(wall, 3),
@@ -192,11 +211,12 @@ def main(argv=None) -> int:
             "target_x_realtime": TARGET_X_REALTIME,
             "meets_target": x >= TARGET_X_REALTIME,
         }
-    on, off = totals["cache_on"], totals["cache_off"]
-    ratio_off_on = round(off["wall_s"] / on["wall_s"], 2)
+    real, ideal = totals["realistic"], totals["ideal_cache_on"]
+    # simulated seconds per wall second, realistic over ideal with its cache (same run)
+    ratio = round(real["x_realtime_simulated"] / ideal["x_realtime_simulated"], 3)
 
     header = (
-        f"{'protocol':8} {'cache':5} {'wall s':>7} {'sim s':>7} {'rec s':>7} "
+        f"{'protocol':8} {'mode':15} {'wall s':>7} {'sim s':>7} {'rec s':>7} "
         f"{'sim/wall':>8} {'rec/wall':>8} {'frames':>7} {'encoded':>7} {'50 trials':>9}"
     )
     print()
@@ -204,33 +224,25 @@ def main(argv=None) -> int:
     print("-" * len(header))
     for r in runs:
         print(
-            f"{r['protocol']:8} {'on' if r['cache_frames'] else 'off':5} {r['wall_s']:7.2f} "
+            f"{r['protocol']:8} {r['mode']:15} {r['wall_s']:7.2f} "
             f"{r['simulated_s']:7.1f} {r['recorded_s']:7.1f} {r['x_realtime_simulated']:7.1f}x "
             f"{r['x_realtime_recorded']:7.1f}x {r['frames']:7d} {r['frames_rendered']:7d} "
             f"{r[f'extrapolated_{SESSION_TRIALS}_trials_wall_s']:8.0f}s"
         )
     for name, t in totals.items():
         print(
-            f"{'all':8} {name[6:]:5} {t['wall_s']:7.2f} {t['simulated_s']:7.1f} "
+            f"{'all':8} {name:15} {t['wall_s']:7.2f} {t['simulated_s']:7.1f} "
             f"{t['recorded_s']:7.1f} {t['x_realtime_simulated']:7.1f}x "
             f"{t['x_realtime_recorded']:7.1f}x {t['frames']:7d} {t['frames_rendered']:7d} "
             f"{t[f'extrapolated_{SESSION_TRIALS}_trials_wall_s']:8.0f}s"
         )
     print()
-    print(
-        "50 trials = wall time (prepare + run) per trial x 50; 'encoded' = frames really "
-        "rendered and JPEG-encoded"
-    )
-    print(f"cache off / cache on wall time: {ratio_off_on:.2f}x")
-    print(
-        f"README's `rig run --protocol slip --n {SESSION_TRIALS}`, extrapolated: "
-        f"{on['readme_slip_50_trials_wall_s']:.0f} s (cache on), "
-        f"{off['readme_slip_50_trials_wall_s']:.0f} s (cache off)"
-    )
+    print("50 trials = wall time (prepare + run) per trial x 50; 'encoded' = frames rendered")
+    print(f"realistic / ideal with cache, x real time (same run): {ratio:.3f}")
     for name, t in totals.items():
         verdict = "meets" if t["meets_target"] else "MISSES"
         print(
-            f"{name.replace('_', ' ')}: {t['x_realtime_simulated']:.1f}x real time "
+            f"{name}: {t['x_realtime_simulated']:.1f}x real time "
             f"{verdict} the >= {TARGET_X_REALTIME:g}x target"
         )
 
@@ -242,7 +254,7 @@ def main(argv=None) -> int:
         "args": {"trials": args.trials, "seed": args.seed},
         "runs": runs,
         "totals": totals,
-        "wall_ratio_cache_off_over_on": ratio_off_on,
+        "ratio_realistic_over_ideal_cache_on": ratio,
     }
     out.write_text(json.dumps(record, indent=2) + "\n")
     print(f"wrote {out}")

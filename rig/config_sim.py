@@ -56,9 +56,10 @@ class TomatoConfig(_Section):
     contact_modulus_mpa: Range = (0.15, 0.5)
     # skin on knobby silicone, per tomato (reference: static near 1, kinetic lower)
     static_friction: Range = (0.85, 1.35)
-    kinetic_ratio: Range = (0.7, 0.88)
-    # hue on OpenCV's 0–180 scale: ripe red (about 0–6) to orange (about 10–18)
-    hue: Range = (0.0, 17.0)
+    kinetic_ratio: Range = (0.8, 0.95)
+    # hue on OpenCV's 0–180 scale, wrapping at red: deep red (−4, i.e. 176) through
+    # ripe red (0–6) to orange-red (about 10–12); one variety, bought ripe (paper)
+    hue: Range = (-4.0, 12.0)
     saturation: Range = (150.0, 235.0)
     albedo: Range = (0.55, 0.85)
     # near-infrared (940 nm) reflectance of the skin and of the green calyx: estimate
@@ -78,7 +79,7 @@ class GraspConfig(_Section):
 
     # shear stiffness of both silicone pads together (N/mm): Dragon Skin 20 TDS
     # (G ≈ 0.1 MPa) × contact area 20–50 mm² / pad thickness 2–3 mm, × 2 contacts
-    pad_shear_n_per_mm: Range = (1.4, 3.5)
+    pad_shear_n_per_mm: Range = (0.8, 2.2)
     pad_damping_n_s_per_mm: float = Field(0.004, ge=0, description="pad's viscous shear")
     # interface creep below the static limit: speed at the limit (mm/s) and the force
     # ratio per decade of speed (rubber-like rate dependence; estimate)
@@ -93,13 +94,14 @@ class GraspConfig(_Section):
     wedge_gain: Range = (0.1, 0.7)
     # wet and dry patches, rows of knobs: the static friction varies along the finger
     # by this fraction, over this wavelength (estimate)
-    friction_patchiness: Range = (0.05, 0.2)
-    patch_length_mm: Range = (3.0, 8.0)
+    friction_patchiness: Range = (0.1, 0.3)
+    patch_length_mm: Range = (2.5, 6.0)
     # the viscous part of silicone friction (N·s/mm): a slip creeps rather than jumps
     sliding_damping_n_s_per_mm: float = Field(0.04, ge=0)
     # the operator's seat: along the finger (+ towards the tips) and the calyx angle
-    # off the string's line (estimate: by eye, a few mm and tens of degrees)
-    seat_offset_mm: Range = (-2.0, 2.0)
+    # off the string's line (estimate: the stand's mount places the fruit to within a
+    # millimetre; the calyx by eye, tens of degrees)
+    seat_offset_mm: Range = (-0.8, 0.8)
     calyx_misalignment_deg: Range = (-40.0, 40.0)
     # settling as the pads conform when pressure comes on: towards the palm (mm), and
     # how fast (s); the interface does not slide
@@ -119,15 +121,19 @@ class StringConfig(_Section):
     """The lab string with its silicone compliant link (paper), per trial."""
 
     stiffness_n_per_mm: Range = (0.03, 0.22)
-    slack_mm: Range = (1.0, 6.0)
+    # "the string held the fruit in place" (paper): tied taut in its mount (negative:
+    # stretched at the seat) or a little slack
+    slack_mm: Range = (-2.5, 2.0)
     damping_n_s_per_mm: float = Field(0.0015, ge=0)
 
 
 class OperatorConfig(_Section):
     """The simulated operator who fires the release when tension looks high."""
 
-    # "when tension was high" (paper): sometimes only once the fruit has begun to move
-    threshold_n: Range = (1.4, 4.5)
+    # "when tension was high" (paper): the operator presses once the string looks taut
+    # enough, or once they see the fruit move in the fingers by this much (estimate)
+    threshold_n: Range = (2.5, 6.0)
+    sees_slide_mm: Range = (1.0, 3.0)
     delay_s: Range = (0.18, 0.45)
 
 
@@ -174,7 +180,10 @@ class ImuConfig(_Section):
 class FingerConfig(_Section):
     """The compliant pneumatic fingers the IMUs sit on (per rig, part to part)."""
 
-    bending_n_per_rad: Range = (32.0, 48.0)  # the first sim's 40 N/rad, ±20 %
+    bending_n_per_rad: Range = (32.0, 48.0)  # at the fingertip: the first sim's 40 N/rad
+    # the fruit pulls along the finger; it bends it only through the contact's offset
+    # from the finger's neutral axis (silicone plus half the finger; estimate)
+    load_offset_mm: Range = (4.0, 8.0)
     natural_hz: Range = (14.0, 24.0)  # estimate: soft finger with its silicone
     damping_ratio: Range = (0.06, 0.15)
     imu_radius_mm: float = Field(25.0, gt=0, description="IMU from the finger's hinge")
@@ -184,6 +193,9 @@ class FingerConfig(_Section):
     empty_close_rad: float = Field(0.3, gt=0)
     # the closing axis is not vertical: gravity sees the closing angle (estimate)
     closing_axis_tilt_deg: Range = (6.0, 14.0)
+    # the fingers bend under the axial load mostly in the horizontal plane they close
+    # in: the share of the bending that tilts the IMU against gravity (estimate)
+    bending_gravity_share: Range = (0.05, 0.25)
     # the sensor and camera cables tug on the fingers as the arm moves (estimate)
     cable_tug_n: Range = (0.01, 0.05)
     # the solenoid valve's switching shock at the body (m/s², Hz, s): estimate
@@ -199,6 +211,8 @@ class ArmConfig(_Section):
     vibration_m_s2_at_20_mm_s: Range = (0.03, 0.1)
     fundamental_hz_at_20_mm_s: Range = (3.0, 7.0)
     harmonics: int = Field(4, ge=1)
+    # the tool wobbles about the wrist as it shakes: angular rate = vibration speed / lever
+    wobble_lever_mm: Range = (150.0, 400.0)
     # the structure rings after every change of acceleration (start and end of a ramp)
     mode_hz: Range = (10.0, 16.0)
     mode_damping_ratio: float = Field(0.05, gt=0)
@@ -216,9 +230,12 @@ class FsrConfig(_Section):
     fsr402_ohm_newton: float = Field(6000.0, gt=0)
     fsr400_ohm_newton: float = Field(3000.0, gt=0)
     # the tension sensor's mechanism: preload of the interlocking halves and the
-    # friction of the alignment pins (a deadband), N (estimate)
+    # friction of the alignment pins (a deadband that holds the halves apart after a
+    # load until a knock, such as the fingertips meeting, shakes them free), N and
+    # m/s² (estimate)
     tension_preload_n: Range = (0.03, 0.12)
-    pin_friction_n: Range = (0.05, 0.25)
+    pin_friction_n: Range = (0.08, 0.3)
+    pin_release_m_s2: float = Field(4.0, gt=0)
     # the tactile FSR under the finger's silicone: its place along the finger from the
     # nominal contact (mm), the silicone's spread (mm) and relaxation (s)
     tactile_position_mm: Range = (-1.0, 2.5)
@@ -232,7 +249,7 @@ class IrConfig(_Section):
 
     peak_distance_mm: Range = (1.2, 2.2)  # ITR20001 DS
     full_current_ma: Range = (6.0, 9.0)  # at the peak on the fruit; CTR part spread
-    seat_gap_mm: Range = (2.5, 4.5)  # palm to fruit when seated (estimate)
+    seat_gap_mm: Range = (5.0, 8.0)  # palm to fruit when seated (estimate)
     background_ma: Range = (0.15, 0.35)  # reflection off fingers and stand when empty
     ambient_ma: Range = (0.05, 0.4)  # lab light's IR, per session
     ambient_drift: float = Field(0.15, ge=0, description="fraction over minutes")

@@ -133,6 +133,8 @@ class FruitInGrasp:
         """The string's (or pedicel's) force on the fruit at its calyx, N (x, y, z)."""
         if not self.anchored:
             self.tension_n = 0.0
+            if self.truss is not None:  # the truss swings on after the pedicel broke
+                self.truss.step((0.0, 0.0, 0.0), dt)
             return 0.0, 0.0, 0.0
         cx, cy, cz = self._calyx(centre)
         if self.truss is not None:

@@ -36,6 +36,12 @@ class Gripper:
         self.tug_n = [u(f.cable_tug_n) for _ in range(2)]
         self.tug_phase = [u((0, 2 * math.pi)) for _ in range(2)]
         self.tilt = [math.radians(u(f.closing_axis_tilt_deg)) for _ in range(2)]
+        self.bending_share = [u(f.bending_gravity_share) for _ in range(2)]
+        # the axial load bends a finger through the contact's offset from its axis
+        self.lever = [u(f.load_offset_mm) / f.finger_length_mm for _ in range(2)]
+        self.wobble_lever_m = u(a.wobble_lever_mm) / 1000.0
+        self.wobble = [0.0, 0.0, 0.0]  # the tool's angular rate as it shakes, rad/s
+        self._vib_vel = [0.0, 0.0, 0.0]
         self.shock = (u(f.valve_shock_m_s2), 2 * math.pi * u(f.valve_shock_hz))
         self.shock_decay = f.valve_shock_decay_s
         self.open_gap, self.length = f.open_gap_mm, f.finger_length_mm
@@ -144,6 +150,15 @@ class Gripper:
                     out[2] += ring
             self.shocks = alive
         self.vibration = out
+        # the shaking tool turns a little about the wrist: its vibration speed / lever
+        vv, wob = self._vib_vel, self.wobble
+        for i in (0, 1, 2):
+            vv[i] = 0.995 * vv[i] + out[i] * dt  # leaky: the rigid motion is not shaking
+        wob[0], wob[1], wob[2] = (
+            vv[1] / self.wobble_lever_m,
+            -vv[0] / self.wobble_lever_m,
+            0.3 * vv[0] / self.wobble_lever_m,
+        )
 
     def gravity_on_finger(self, i: int) -> float:
         """How much of the closing angle gravity sees (the closing axis is tilted)."""

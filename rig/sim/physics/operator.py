@@ -2,7 +2,9 @@
 
 A person watches the string and presses release once its tension looks high; they act
 after a human reaction delay, drawn per trial. The press goes through the same command
-as the console's button.
+as the console's button. In the realistic world the person also watches the fruit, and
+presses once they see it move in the fingers by a few millimetres (the fruit's position,
+as an eye sees it, not the simulator's slip flag).
 """
 
 from collections.abc import Callable
@@ -29,6 +31,7 @@ class SimOperator:
         self.world.seat(self.specimens[trial_index - 1], on_magnet, trial_index)
         self._press_at_ns = None
         self._pressed = False
+        self._start_mm = None
 
     def unseat(self) -> None:
         self.world.unseat()
@@ -37,8 +40,15 @@ class SimOperator:
         g = self.world.grasp
         if g is None or not g.on_magnet or self._pressed:
             return
-        if self._press_at_ns is None and g.tension_n >= g.specimen.operator_threshold_n:
-            self._press_at_ns = t_ns + int(g.specimen.operator_delay_s * 1e9)
+        sp = g.specimen
+        seen = g.tension_n >= sp.operator_threshold_n
+        if self.world.realistic and g.free_pos is None:
+            if self._start_mm is None and self.world.arm_moving:
+                self._start_mm = g.contact_pos_mm
+            if self._start_mm is not None:
+                seen |= g.contact_pos_mm - self._start_mm >= sp.operator_sees_slide_mm
+        if self._press_at_ns is None and seen:
+            self._press_at_ns = t_ns + int(sp.operator_delay_s * 1e9)
         if self._press_at_ns is not None and t_ns >= self._press_at_ns:
             self._pressed = True
             self.press_release("sim-operator")

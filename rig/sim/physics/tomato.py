@@ -51,6 +51,7 @@ class Tomato:
     string_slack_mm: float
     operator_threshold_n: float
     operator_delay_s: float
+    operator_sees_slide_mm: float
     abscission_force_n: float
     pedicel_stiffness_n_per_mm: float
     pedicel_length_mm: float
@@ -87,8 +88,9 @@ def draw_tomatoes(rng: np.random.Generator, cfg: SimWorldConfig, n: int) -> list
         return float(rng.uniform(r[0], r[1]))
 
     out: list[Tomato] = []
+    mounts = _mounts(rng, cfg, n)
     tomato_id, left, base = 0, 0, {}
-    for _ in range(n):
+    for i in range(n):
         if left == 0:
             tomato_id += 1
             left = int(rng.integers(t.trials_per_tomato[0], t.trials_per_tomato[1] + 1))
@@ -103,7 +105,7 @@ def draw_tomatoes(rng: np.random.Generator, cfg: SimWorldConfig, n: int) -> list
                 "e": u(t.contact_modulus_mpa),
                 "mu_s": mu_s,
                 "ratio": u(t.kinetic_ratio),
-                "hue": u(t.hue),
+                "hue": u(t.hue) % 180.0,
                 "sat": u(t.saturation),
                 "albedo": u(t.albedo),
                 "nir": u(t.nir_reflectance),
@@ -146,11 +148,12 @@ def draw_tomatoes(rng: np.random.Generator, cfg: SimWorldConfig, n: int) -> list
                 calyx_misalignment_deg=round(u(g.calyx_misalignment_deg), 2),
                 settle_mm=round(u(g.settle_mm), 3),
                 settle_time_s=round(u(g.settle_time_s), 4),
-                mount=_mount(rng, cfg),
+                mount=mounts[i],
                 string_stiffness_n_per_mm=round(u(cfg.string.stiffness_n_per_mm), 4),
                 string_slack_mm=round(u(cfg.string.slack_mm), 3),
                 operator_threshold_n=round(u(cfg.operator.threshold_n), 4),
                 operator_delay_s=round(u(cfg.operator.delay_s), 4),
+                operator_sees_slide_mm=round(u(cfg.operator.sees_slide_mm), 3),
                 abscission_force_n=round(u(p.abscission_force_n), 4),
                 pedicel_stiffness_n_per_mm=round(u(p.pedicel_stiffness_n_per_mm), 4),
                 pedicel_length_mm=round(u(p.pedicel_length_mm), 3),
@@ -166,8 +169,11 @@ def draw_tomatoes(rng: np.random.Generator, cfg: SimWorldConfig, n: int) -> list
     return out
 
 
-def _mount(rng: np.random.Generator, cfg: SimWorldConfig) -> str:
-    """`protocol`: as the protocol says at seating; `mixed` draws fixed or magnet here."""
-    if cfg.mount == "mixed":
-        return "magnet" if rng.random() < cfg.mixed_magnet_fraction else "fixed"
-    return cfg.mount
+def _mounts(rng: np.random.Generator, cfg: SimWorldConfig, n: int) -> list[str]:
+    """`protocol`: as the protocol says at seating; `mixed`: `mixed_magnet_fraction` of
+    the trials on the magnet, the rest on the fixed point, in a drawn order."""
+    if cfg.mount != "mixed":
+        return [cfg.mount] * n
+    magnets = int(round(n * cfg.mixed_magnet_fraction))
+    order = ["magnet"] * magnets + ["fixed"] * (n - magnets)
+    return [order[i] for i in rng.permutation(n)]

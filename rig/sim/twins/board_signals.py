@@ -51,6 +51,7 @@ class RealisticBoardSignals:
         self.tactile_fsr = part(f.fsr400_ohm_newton)
         self.preload_n = u(f.tension_preload_n)
         self.pins = PinDeadband(u(f.pin_friction_n))
+        self.pin_release_sq = f.pin_release_m_s2**2
         self.pad = Lag(u(f.silicone_lag_s))
         self.tactile_at_mm = u(f.tactile_position_mm)
         self.spread_mm = u(f.silicone_spread_mm)
@@ -93,7 +94,11 @@ class RealisticBoardSignals:
         carried = g.friction_n if g is not None else 0.0
         inertia = -FRONT_MASS_KG * (w.accel[0] / 1000.0 + w.hand.vibration[0])
         cable = self.cable_n * math.sin(pos[0] / 60.0 + self.cable_phase)
-        through_pins = self.pins(carried + inertia + cable)
+        axial = carried + inertia + cable
+        vib = w.hand.vibration
+        if vib[0] * vib[0] + vib[2] * vib[2] > self.pin_release_sq:
+            self.pins.jolt(axial)
+        through_pins = self.pins(axial)
         on_fsr = self.pad(self.preload_n + max(0.0, through_pins), dt)
         tension = self.tension_fsr.counts(on_fsr, dt)
 

@@ -20,6 +20,7 @@ from rig.samples import CameraFrame
 from rig.sim.twins.latency import CameraDelays
 from rig.sim.twins.scene import (
     CAMERA_DROP_MM,
+    FINGER_LUMA,
     FOCAL_PX_AT_720,
     SEAT_DISTANCE_MM,
     SceneRenderer,
@@ -143,8 +144,14 @@ class RealisticCameraPipeline:
                 )
         if fruit is None:
             self._last_centre = None
-        # auto-exposure: step the gain towards the target brightness
-        mean = self.gain * (self.bg_luma * (1 - frac) + fruit_luma * frac)
+        # auto-exposure: step the gain towards the target brightness of the whole view,
+        # the fingers in front (most of it) included
+        closing = min(1.0, sum(w.hand.phi) / 2 / 0.16)
+        fingers = min(0.8, (640 - (330 - 90 * closing)) / 640 * 0.92)
+        frac = min(frac, 1.0 - fingers)
+        mean = self.gain * (
+            self.bg_luma * (1 - frac - fingers) + FINGER_LUMA * fingers + fruit_luma * frac
+        )
         want = self.gain * (self.target / max(mean, 1.0)) ** self.cfg.ae_rate
         if abs(math.log(want / self.gain)) > self.cfg.ae_step:
             self.gain = min(4.0, max(0.3, want))
@@ -153,7 +160,6 @@ class RealisticCameraPipeline:
         for i in range(2):
             scene = self.bg_chroma[i] * (1 - frac) + fruit_chroma[i] * frac
             self.wb[i] += (-0.5 * scene - self.wb[i]) * k
-        closing = min(1.0, sum(w.hand.phi) / 2 / 0.16)
         sigma = math.sqrt(self.read_noise**2 + self.shot_noise * self.target) * math.sqrt(
             max(1.0, self.gain)
         )

@@ -59,6 +59,10 @@ class PinDeadband:
         self.friction_n = friction_n
         self.out = 0.0
 
+    def jolt(self, force_n: float) -> None:
+        """A knock frees the pins: the halves settle where the force puts them."""
+        self.out = force_n
+
     def __call__(self, force_n: float) -> float:
         if force_n - self.out > self.friction_n:
             self.out = force_n - self.friction_n

@@ -57,6 +57,12 @@ class ImuParts:
         )
         self.gyro_noise = cfg.gyro_noise_dps_per_rthz * math.sqrt(_ENBW * cfg.dlpf_hz) * lsb_dps
         self.reference_c = 25.0  # the data sheet's offsets hold at 25 °C
+        # one 18 x 18 map from the three parts' physical inputs to their counts
+        self.matrix = np.zeros((18, 18))
+        for i in range(3):
+            a, b = 6 * i, 6 * i + 3
+            self.matrix[a:b, a:b] = self.accel_matrix[i]
+            self.matrix[b : b + 3, b : b + 3] = self.gyro_matrix[i]
 
     def offsets(self, temperature_c: float) -> np.ndarray:
         """Offsets [3][6] in counts at `temperature_c`."""
@@ -72,17 +78,19 @@ class ImuSampler:
 
     # filtered channels: body accel x y z (m/s²), finger 0/1 tangential accel (m/s²),
     # finger 0/1 bending rate, finger 0/1 closing rate (rad/s)
-    N = 9
+    N = 12  # and the tool's wobble, x y z (rad/s)
 
     def __init__(self, world, parts: ImuParts, cfg: ImuConfig) -> None:
         self.world = world
         self.parts = parts
         self.radius_m = world.config.sim.fingers.imu_radius_mm / 1000.0
         self.alpha = 1.0 - math.exp(-2 * math.pi * cfg.dlpf_hz / 1000.0)
-        self.state = [0.0] * self.N
-        self._noise = np.empty((0, 3, 6))
+        self.filtered = [0.0] * self.N
+        self._noise = np.empty((0, 18))
         self._rng: np.random.Generator | None = None
         self._trial = None
+        self._offsets_at: int | None = None
+        self._offset_row = np.zeros(18)
         world.fast_hooks.append(self.tick)
 
     def tick(self, dt: float) -> None:
@@ -90,54 +98,64 @@ class ImuSampler:
         h = w.hand
         a = w.accel
         v = h.vibration
-        raw = (
-            a[0] / 1000.0 + v[0],
-            a[1] / 1000.0 + v[1],
-            a[2] / 1000.0 + v[2],
-            self.radius_m * h.theta_accel[0],
-            self.radius_m * h.theta_accel[1],
-            h.theta_rate[0],
-            h.theta_rate[1],
-            h.phi_rate[0],
-            h.phi_rate[1],
-        )
-        k, s = self.alpha, self.state
-        for i in range(self.N):
-            s[i] += k * (raw[i] - s[i])
+        k, s, r = self.alpha, self.filtered, self.radius_m
+        s[0] += k * (a[0] / 1000.0 + v[0] - s[0])
+        s[1] += k * (a[1] / 1000.0 + v[1] - s[1])
+        s[2] += k * (a[2] / 1000.0 + v[2] - s[2])
+        s[3] += k * (r * h.theta_accel[0] - s[3])
+        s[4] += k * (r * h.theta_accel[1] - s[4])
+        s[5] += k * (h.theta_rate[0] - s[5])
+        s[6] += k * (h.theta_rate[1] - s[6])
+        s[7] += k * (h.phi_rate[0] - s[7])
+        s[8] += k * (h.phi_rate[1] - s[8])
+        wob = h.wobble
+        s[9] += k * (wob[0] - s[9])
+        s[10] += k * (wob[1] - s[10])
+        s[11] += k * (wob[2] - s[11])
 
     def _noise_row(self) -> np.ndarray:
         w = self.world
         if self._trial != w.trial_index or self._rng is None:
             self._trial = w.trial_index
             self._rng = np.random.default_rng([w.seed, w.trial_index, 4_000_001])
-            self._noise = np.empty((0, 3, 6))
+            self._noise = np.empty((0, 18))
         if len(self._noise) == 0:
             p = self.parts
             block = self._rng.standard_normal((NOISE_BLOCK, 3, 6))
             block[:, :, :3] *= p.accel_noise
             block[:, :, 3:] *= p.gyro_noise
-            self._noise = block
+            self._noise = block.reshape(NOISE_BLOCK, 18)
         row, self._noise = self._noise[0], self._noise[1:]
         return row
 
     def counts(self, t_s: float) -> np.ndarray:
         """IMU counts [3][6] (ax..gz) now."""
-        w, h, s = self.world, self.world.hand, self.state
+        h, s = self.world.hand, self.filtered
         gravity = units.GRAVITY_M_S2
-        body = (s[0], s[1], s[2] + gravity)
-        accel = np.empty((3, 3))
-        gyro = np.zeros((3, 3))
-        for i, sign in ((0, 1.0), (1, -1.0)):
-            th = h.theta[i]
-            accel[i, 0] = body[0] + gravity * math.sin(th)
-            accel[i, 1] = body[1] + sign * gravity * h.gravity_on_finger(i)
-            accel[i, 2] = s[2] + gravity * math.cos(th) + s[3 + i]
-            gyro[i, 1] = s[5 + i]
-            gyro[i, 2] = sign * s[7 + i]
-        accel[2] = body
-        p = self.parts
-        out = np.empty((3, 6))
-        out[:, :3] = np.einsum("ijk,ik->ij", p.accel_matrix, accel)
-        out[:, 3:] = np.einsum("ijk,ik->ij", p.gyro_matrix, gyro)
-        out += p.offsets(w.environment.board_temperature_c(t_s)) + self._noise_row()
-        return np.clip(np.rint(out), -32768, 32767).astype(np.int64)
+        bz = s[2] + gravity
+        th0, th1 = h.theta
+        # per IMU: accel x y z, gyro x y z in the gripper's frame
+        share = h.bending_share
+        # fingers bend and close mostly about the vertical: gravity sees the bending's
+        # tilted share and the closing axis's tilt; the tangential accel is horizontal
+        physical = [
+            s[0] + gravity * share[0] * math.sin(th0),
+            s[1] + gravity * h.gravity_on_finger(0) + s[3],
+            bz, s[9], s[10] + share[0] * s[5], s[11] + s[7] + s[5],
+            s[0] + gravity * share[1] * math.sin(th1),
+            s[1] - gravity * h.gravity_on_finger(1) - s[4],
+            bz, s[9], s[10] + share[1] * s[6], s[11] - (s[8] + s[6]),
+            s[0], s[1], bz, s[9], s[10], s[11],
+        ]  # fmt: skip
+        out = self.parts.matrix @ np.array(physical)
+        out += self._offsets(t_s) + self._noise_row()
+        return np.clip(np.rint(out), -32768, 32767).astype(np.int64).reshape(3, 6)
+
+    def _offsets(self, t_s: float) -> np.ndarray:
+        # the board's temperature moves over minutes: its offsets, once a second
+        key = int(t_s)
+        if key != self._offsets_at:
+            self._offsets_at = key
+            t = self.world.environment.board_temperature_c(float(key))
+            self._offset_row = self.parts.offsets(t).reshape(18)
+        return self._offset_row

@@ -26,6 +26,7 @@ FOCAL_PX_AT_720 = 620.0
 SEAT_DISTANCE_MM = 42.0
 CAMERA_DROP_MM = 11.0
 NOISE_PAD = 32
+FINGER_LUMA = 125.0  # the fingers' grey at unit gain: lit, close to the lens
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ class SceneRenderer:
         self.bg_y = yuv[:height].astype(np.float32)
         self.bg_u = yuv[height : height + height // 4].reshape(height // 2, width // 2)
         self.bg_v = yuv[height + height // 4 :].reshape(height // 2, width // 2)
-        self._gained: dict[int, np.ndarray] = {}
+        self._bases: dict[tuple, tuple] = {}
         self._noise: dict[int, list[np.ndarray]] = {}
         self._lock = threading.Lock()
         # temporal noise: one fresh field of standard normals per frame would cost more
@@ -126,39 +127,24 @@ class SceneRenderer:
         img *= vignette[:, :, None] * self.tint[None, None, :]
         return np.clip(img, 0, 255).astype(np.uint8)
 
-    def _gained_bg(self, gain: float) -> np.ndarray:
-        key = int(round(gain * 200))
+    def _base(self, shot: Shot, amp: int):
+        """The background at this gain with the fingers at this closing, lowered by half
+        the noise's width (the noise is added on top), and the fingers' mask; the U and
+        V planes at this white balance. Kept per (gain step, closing, noise, balance)."""
+        key = (int(round(shot.gain * 200)), int(round(shot.closing * 50)), amp, shot.wb)
         with self._lock:
-            y = self._gained.get(key)
-            if y is None:
-                y = np.clip(self.bg_y * (key / 200.0), 0, 255).astype(np.uint8)
-                if len(self._gained) > 64:
-                    self._gained.clear()
-                self._gained[key] = y
-            return y
-
-    def render(self, shot: Shot, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
-        """The Y, U, V planes of `shot`; `rng` is this frame's own draw."""
-        w, h = self.w, self.h
-        y = self._gained_bg(shot.gain).copy()
+            hit = self._bases.get(key)
+        if hit is not None:
+            return hit
+        w, h, g = self.w, self.h, key[0] / 200.0
+        closing = key[1] / 50.0
+        y = np.clip(self.bg_y * g - amp // 2, 0, 255).astype(np.uint8)
         du, dv = shot.wb
         u = cv2.add(self.bg_u, du) if du >= 0 else cv2.subtract(self.bg_u, -du)
         v = cv2.add(self.bg_v, dv) if dv >= 0 else cv2.subtract(self.bg_v, -dv)
-        g = shot.gain
-        if shot.fruit is not None:
-            self._fruit(y, u, v, shot, g)
-        if shot.leaf is not None:
-            cx, cy, rx, ry, ang = shot.leaf
-            yy, uu, vv = _bgr_to_yuv((40 * g, 120 * g, 60 * g))
-            cv2.ellipse(y, (int(cx), int(cy)), (int(rx), int(ry)), ang, 0, 360, yy, -1)
-            cv2.ellipse(
-                u, (int(cx) // 2, int(cy) // 2), (int(rx) // 2, int(ry) // 2), ang, 0, 360, uu, -1
-            )
-            cv2.ellipse(
-                v, (int(cx) // 2, int(cy) // 2), (int(rx) // 2, int(ry) // 2), ang, 0, 360, vv, -1
-            )
-        # the fingers, occluding the sides as they close
-        gap = int((330 - 90 * shot.closing) * w / 1280)
+        mask = np.zeros((h, w), np.uint8)
+        # the fingers, in front of everything: they occlude the fruit's sides as they close
+        gap = int((330 - 90 * closing) * w / 1280)
         cx = w // 2
         for side in (-1, 1):
             inner = cx + side * gap
@@ -166,20 +152,84 @@ class SceneRenderer:
             pts = np.array(
                 [[outer, 0], [inner, int(0.15 * h)], [inner + side * 40, h], [outer, h]], np.int32
             )
-            shade = min(255.0, 100 * g)
-            cv2.fillPoly(y, [pts], shade)
-            cv2.fillPoly(y, [pts + [side * 8, 0]], min(255.0, 150 * g))
+            cv2.fillPoly(y, [pts], max(0.0, min(255.0, 0.8 * FINGER_LUMA * g) - amp // 2))
+            cv2.fillPoly(
+                y, [pts + [side * 8, 0]], max(0.0, min(255.0, 1.2 * FINGER_LUMA * g) - amp // 2)
+            )
+            cv2.fillPoly(mask, [pts], 255)
             half = pts // 2
             cv2.fillPoly(u, [half], 126)
             cv2.fillPoly(v, [half], 128)
-        # sensor noise at this frame's gain: zero-mean, from a shifted bank field
+        hit = (y, u, v, mask)
+        with self._lock:
+            if len(self._bases) > 256:
+                self._bases.clear()
+            self._bases[key] = hit
+        return hit
+
+    def render(self, shot: Shot, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+        """The Y, U, V planes of `shot`; `rng` is this frame's own draw."""
+        w, h = self.w, self.h
+        # sensor noise at this frame's gain: uniform, zero-mean, from a shifted bank field
         amp = max(1, int(round(shot.noise_sigma * math.sqrt(12))))
+        base_y, base_u, base_v, fingers = self._base(shot, amp)
         bank = self._noise_at(amp)
         field = bank[int(rng.integers(0, len(bank)))]
         oy, ox = (int(v_) for v_ in rng.integers(0, NOISE_PAD, 2))
-        y = cv2.add(y, field[oy : oy + h, ox : ox + w])
-        y = cv2.subtract(y, amp // 2)
+        noise = field[oy : oy + h, ox : ox + w]
+        y = cv2.add(base_y, noise)
+        u, v = base_u.copy(), base_v.copy()
+        g = shot.gain
+        boxes = []
+        if shot.fruit is not None:
+            boxes.append(self._fruit_box(shot))
+        if shot.leaf is not None:
+            boxes.append((0, 0, w, h))
+        if boxes:
+            x0 = min(b[0] for b in boxes)
+            y0 = min(b[1] for b in boxes)
+            x1 = max(b[2] for b in boxes)
+            y1 = max(b[3] for b in boxes)
+            if x1 - x0 >= 4 and y1 - y0 >= 4:
+                saved = y[y0:y1, x0:x1].copy()
+                if shot.fruit is not None:
+                    self._fruit(y, u, v, shot, g)
+                if shot.leaf is not None:
+                    self._leaf(y, u, v, shot.leaf, g)
+                # the drawn things get this frame's noise too; the fingers stay in front
+                roi = y[y0:y1, x0:x1]
+                cv2.add(roi, noise[y0:y1, x0:x1], dst=roi)
+                cv2.subtract(roi, amp // 2, dst=roi)
+                cv2.copyTo(saved, fingers[y0:y1, x0:x1], roi)
+                cu, cv_ = (
+                    base_u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+                    base_v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+                )
+                m2 = fingers[y0:y1:2, x0:x1:2][: cu.shape[0], : cu.shape[1]]
+                cv2.copyTo(
+                    cu, m2, u[y0 // 2 : y0 // 2 + m2.shape[0], x0 // 2 : x0 // 2 + m2.shape[1]]
+                )
+                cv2.copyTo(
+                    cv_, m2, v[y0 // 2 : y0 // 2 + m2.shape[0], x0 // 2 : x0 // 2 + m2.shape[1]]
+                )
         return y, u, v
+
+    def _fruit_box(self, shot: Shot) -> tuple[int, int, int, int]:
+        cx, cy, rx, ry = shot.fruit[:4]
+        bx, by = shot.blur_px
+        x0 = max(0, int(cx - rx - abs(bx) - 6)) & ~1
+        y0 = max(0, int(cy - ry - abs(by) - 6)) & ~1
+        x1 = min(self.w, int(cx + rx + abs(bx) + 8)) & ~1
+        y1 = min(self.h, int(cy + ry + abs(by) + 8)) & ~1
+        return x0, y0, x1, y1
+
+    def _leaf(self, y, u, v, leaf, g: float) -> None:
+        cx, cy, rx, ry, ang = leaf
+        yy, uu, vv = _bgr_to_yuv((40 * g, 120 * g, 60 * g))
+        cv2.ellipse(y, (int(cx), int(cy)), (int(rx), int(ry)), ang, 0, 360, yy, -1)
+        c2, a2 = (int(cx) // 2, int(cy) // 2), (int(rx) // 2, int(ry) // 2)
+        cv2.ellipse(u, c2, a2, ang, 0, 360, uu, -1)
+        cv2.ellipse(v, c2, a2, ang, 0, 360, vv, -1)
 
     def _noise_at(self, amp: int) -> list[np.ndarray]:
         """The bank's fields scaled to uniform noise of width `amp` (σ = amp/√12)."""

@@ -1,0 +1,244 @@
+"""The realistic simulated world: physics with the rig's ambiguity, devices that copy no label.
+
+Most tests drive `SimWorld` and the twins directly for a few simulated seconds; none
+records a session.
+"""
+
+import ast
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rig.config import load_rig, parse_rig
+from rig.sim.physics.specimen import draw_specimens
+from rig.sim.physics.world import SimWorld
+from rig.sim.twins.board import SimSensorBoard
+from rig.sim.twins.fsr import Fsr, PinDeadband
+from trajectories import plan_line, pull_target
+from trajectories.profile import Trajectory
+
+TWINS = Path(__file__).parents[2] / "rig" / "sim" / "twins"
+# the grasp's own state and the variables the labels are made of
+TRUTH_NAMES = {
+    "in_grasp",
+    "anchored",
+    "state",
+    "u_mm",
+    "u_speed_mm_s",
+    "sliding",
+    "turning",
+    "released_at_ns",
+    "snaps",
+    "slip_speed_mm_s",
+}
+REALISTIC_DEVICES = (
+    "board_signals.py",
+    "imu.py",
+    "fsr.py",
+    "ir.py",
+    "camera_real.py",
+    "scene.py",
+    "latency.py",
+)
+
+
+@pytest.mark.parametrize("module", REALISTIC_DEVICES)
+def test_no_realistic_device_reads_the_grasp_state_or_a_label_variable(module):
+    tree = ast.parse((TWINS / module).read_text())
+    read = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
+    read |= {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
+    assert not read & TRUTH_NAMES, f"{module} reads {sorted(read & TRUTH_NAMES)}"
+
+
+def _config(extra: str = ""):
+    config, _ = load_rig(None)
+    if extra:
+        from importlib import resources
+
+        text = resources.files("rig").joinpath("rigs/sim.toml").read_text() + extra
+        config = parse_rig(text, "test")
+    return config
+
+
+def _tomato(config, **changes):
+    t = draw_specimens(np.random.default_rng(5), config.sim, 1)[0]
+    return dataclasses.replace(t, **changes)
+
+
+def _pull(world: SimWorld, dx: float = -120.0, speed: float = 20.0) -> Trajectory:
+    home = world.config.motion.home.to_pose()
+    from trajectories import PullParameters
+
+    target = pull_target(home, PullParameters(dx, 0.0, 0.0, speed, 200.0))
+    return plan_line(home, target, speed, 200.0)
+
+
+def _run(world: SimWorld, seconds: float, every=None):
+    """Advance `seconds`, calling `every(world)` each millisecond; returns what it gave."""
+    out = []
+    end = world.t_ns + int(seconds * 1e9)
+    while world.t_ns < end:
+        world.advance_to(world.t_ns + 1_000_000)
+        if every is not None:
+            out.append(every(world))
+    return out
+
+
+def _grasped(config, tomato, mount="fixed", seed=1):
+    world = SimWorld(config, seed)
+    world.seat_on(tomato, mount, 1)
+    world.valve_on = True
+    _run(world, 0.6)
+    return world
+
+
+def test_the_pads_creep_before_the_skin_slides_and_slips_arrest_as_well_as_fail():
+    config = _config()
+    tomatoes = draw_specimens(np.random.default_rng(21), config.sim, 8)
+    arrested = failed = crept = 0
+    for tomato in tomatoes:
+        world = _grasped(config, tomato)
+        world.start_motion(_pull(world))
+        trace = _run(world, 7.0, lambda w: (w.grasp.state, w.grasp.contact_pos_mm, w.grasp.u_mm))
+        states = [s for s, _, _ in trace]
+        if "slip" not in states:
+            continue
+        first = states.index("slip")
+        # before the first slip the fruit had moved in the fingers (the pads' shear and
+        # the skin's creep) while the skin itself had barely slid
+        _, pos, slid = trace[first - 1]
+        crept += pos - trace[0][1] > 0.3 and slid < 0.3
+        pairs = list(zip(states, states[1:], strict=False))
+        arrested += any(a == "slip" and b == "no_slip" for a, b in pairs)
+        failed += "failed_grasp" in states
+    assert crept >= 4
+    assert arrested >= 1 and failed >= 1
+
+
+def test_a_misaligned_calyx_turns_the_fruit_in_the_grasp_without_a_slip():
+    config = _config()
+    tomato = _tomato(config, calyx_misalignment_deg=40.0, grip_force_n=2.8, static_friction=1.3)
+    world = _grasped(config, tomato)
+    psi0 = world.grasp.psi
+    world.start_motion(_pull(world, dx=-60.0))
+    trace = _run(world, 1.5, lambda w: (w.grasp.psi, w.grasp.state))
+    turned = [abs(p - psi0) for p, s in trace if s == "no_slip"]
+    assert max(turned) > math.radians(5)
+
+
+def test_a_plant_gives_way_at_its_abscission_joint_and_its_truss_swings():
+    config = _config()
+    tomato = _tomato(
+        config,
+        grip_force_n=2.8,
+        static_friction=1.3,
+        abscission_force_n=1.2,
+        truss_stiffness_n_per_mm=0.05,
+    )
+    world = _grasped(config, tomato, mount="plant")
+    world.start_motion(_pull(world))
+    trace = _run(world, 5.0, lambda w: (w.grasp.state, w.grasp.tension_n, w.grasp.truss.position[0]))
+    states = [s for s, _, _ in trace]
+    assert "successful_pick" in states
+    broke = states.index("successful_pick")
+    peak = max(t for _, t, _ in trace[:broke])
+    assert 1.2 * (1 - config.sim.plant.angle_weakening) <= peak <= 1.2 * 1.05
+    # after the break the truss springs back and overshoots: it swings
+    x = np.array([p for _, _, p in trace[broke:]])
+    rest = world.grasp.truss.rest[0]
+    assert (np.diff(np.sign(x - rest)) != 0).sum() >= 2
+
+
+def test_a_fruit_that_leaves_the_fingers_falls_away_over_tens_of_milliseconds():
+    config = _config()
+    tomato = _tomato(config, grip_force_n=1.0, static_friction=0.9)
+    world = _grasped(config, tomato)
+    board = SimSensorBoard(world)
+    world.start_motion(_pull(world))
+    ir = []
+
+    def sample(w):
+        return board.raw_counts(w.t_ns)[1][0], w.grasp.free_pos is None
+
+    trace = _run(world, 6.0, sample)
+    left = next(i for i, (_, held) in enumerate(trace) if not held)
+    ir = np.array([v for v, _ in trace])
+    before, after = ir[left - 5], ir[left + 150]
+    # not a one-sample jump: 5 ms after leaving, the IR is still well above empty
+    assert ir[left + 5] - after > 0.3 * (before - after)
+    assert after < before
+
+
+def test_imu_offsets_belong_to_the_board_not_to_the_session():
+    config = _config()
+    a = SimSensorBoard(SimWorld(config, 1))
+    b = SimSensorBoard(SimWorld(config, 2))
+    other = _config("\n[sim]\nrig_seed = 7\n")
+    c = SimSensorBoard(SimWorld(other, 1))
+    pa, pb, pc = (x._signals.imu_parts for x in (a, b, c))
+    assert np.array_equal(pa.offsets(25.0), pb.offsets(25.0))
+    assert not np.array_equal(pa.offsets(25.0), pc.offsets(25.0))
+    # the data sheet's tolerance: ±50 mg on x, y and ±80 mg on z at ±4 g (8192 LSB/g)
+    assert np.abs(pa.accel_offset[:, :2]).max() <= 50e-3 * 8192
+    assert np.abs(pa.accel_offset[:, 2]).max() <= 80e-3 * 8192
+    # and they move with the board's temperature
+    assert not np.array_equal(pa.offsets(25.0), pa.offsets(30.0))
+
+
+def test_an_fsr_reads_higher_unloading_and_creeps_under_a_held_load():
+    fsr = Fsr(6000.0, 0.15, hysteresis=0.10, drift=0.04)
+    dt = 1 / 150
+    up = [fsr.counts(f, dt) for f in np.linspace(0.2, 3.0, 150)]
+    held = [fsr.counts(3.0, dt) for _ in range(1500)]
+    down = [fsr.counts(f, dt) for f in np.linspace(3.0, 0.2, 150)]
+    assert held[-1] > held[0]  # creep
+    i = 75  # the same force on the way up and on the way down
+    assert down[150 - 1 - i] > up[i]
+    pins = PinDeadband(0.2)
+    assert pins(0.1) == 0.0  # the halves do not move for a small force
+    assert pins(1.0) == pytest.approx(0.8)
+
+
+def test_board_frames_reach_the_host_in_usb_bursts_and_camera_frames_late():
+    from rig.sim.twins.latency import CameraDelays, UsbBursts
+
+    sim = _config().sim
+    usb = UsbBursts(sim.streams, 3)
+    stamps = [usb(int(k * 1e9 / 150)) for k in range(300)]
+    log = np.array([s[0] for s in stamps])
+    pub = np.array([s[1] for s in stamps])
+    assert np.all(pub >= log - 3_100_000)  # received after capture (less the fit's bias)
+    arrivals = np.round((pub - usb.phase_ns) / usb.flush_ns)
+    assert len(np.unique(arrivals)) < len(arrivals)  # some frames arrive together
+    cam = CameraDelays(sim.camera, np.random.default_rng(0), 3)
+    log, pub = cam(1_000_000_000)
+    assert 20e6 <= log - 1e9 <= 45e6 and pub > log
+
+
+def test_the_camera_sees_the_fruit_and_every_frame_differs():
+    from rig.sim.twins.camera import SimCamera
+
+    config = _config()
+    world = _grasped(config, _tomato(config, hue=3.0))
+    camera = SimCamera(world, 320, 180)
+    frames = []
+    camera.connect()
+    camera.subscribe(lambda s: frames.append(s))
+    try:
+        _run(world, 0.5)
+    finally:
+        camera.close()
+    jpegs = [f.payload.jpeg for f in frames]
+    assert len(jpegs) >= 10
+    assert len(set(jpegs)) == len(jpegs)
+    import cv2
+
+    img = cv2.imdecode(np.frombuffer(jpegs[-1], np.uint8), cv2.IMREAD_COLOR)
+    hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+    red = cv2.inRange(hsv, (0, 100, 50), (10, 255, 255)) | cv2.inRange(
+        hsv, (170, 100, 50), (180, 255, 255)
+    )
+    assert 0.02 < np.count_nonzero(red) / red.size < 0.6
