@@ -121,9 +121,8 @@ class StringConfig(_Section):
     """The lab string with its silicone compliant link (paper), per trial."""
 
     stiffness_n_per_mm: Range = (0.03, 0.22)
-    # "the string held the fruit in place" (paper): tied taut in its mount (negative:
-    # stretched at the seat) or a little slack
-    slack_mm: Range = (-2.5, 2.0)
+    # "the string held the fruit in place" (paper): the mount hangs on it nearly taut
+    slack_mm: Range = (0.0, 3.0)
     damping_n_s_per_mm: float = Field(0.0015, ge=0)
 
 
@@ -191,6 +190,9 @@ class FingerConfig(_Section):
     open_gap_mm: float = Field(45.0, gt=0)
     finger_length_mm: float = Field(55.0, gt=0)
     empty_close_rad: float = Field(0.3, gt=0)
+    # with nothing between them the fingers swing shut at about this rate (the valve's
+    # flow limits it) and knock together (estimate)
+    empty_close_rate_rad_s: float = Field(8.0, gt=0)
     # the closing axis is not vertical: gravity sees the closing angle (estimate)
     closing_axis_tilt_deg: Range = (6.0, 14.0)
     # the fingers bend under the axial load mostly in the horizontal plane they close
@@ -213,6 +215,9 @@ class ArmConfig(_Section):
     harmonics: int = Field(4, ge=1)
     # the tool wobbles about the wrist as it shakes: angular rate = vibration speed / lever
     wobble_lever_mm: Range = (150.0, 400.0)
+    # the joints' harmonic drives turn the tool by their transmission error (about an
+    # arcminute, at the speed harmonics above): the gyros see it (estimate)
+    transmission_error_arcmin: Range = (0.5, 1.5)
     # the structure rings after every change of acceleration (start and end of a ramp)
     mode_hz: Range = (10.0, 16.0)
     mode_damping_ratio: float = Field(0.05, gt=0)

@@ -190,9 +190,9 @@ class FruitInGrasp:
             self.t_pressed_s += dt
             # the pads conform and draw the fruit towards the palm; no skin slides
             self.settle_mm = -sp.settle_mm * (1.0 - math.exp(-self.t_pressed_s / sp.settle_time_s))
-        if n < 1e-3 and self.u_mm == 0.0 and abs(fx) < 1e-3:
+        if pressure < 0.2 and self.u_mm == 0.0:
             self.friction_n = 0.0
-            return  # held by the stand's mount, nothing pulls: at rest
+            return  # not yet gripped: the stand's mount holds it where it was seated
 
         # the fruit on its sheared pads
         k = sp.pad_shear_n_per_mm * max(min(contact, 1.0), 0.05)

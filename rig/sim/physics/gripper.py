@@ -40,12 +40,16 @@ class Gripper:
         # the axial load bends a finger through the contact's offset from its axis
         self.lever = [u(f.load_offset_mm) / f.finger_length_mm for _ in range(2)]
         self.wobble_lever_m = u(a.wobble_lever_mm) / 1000.0
+        self.transmission_rad = math.radians(u(a.transmission_error_arcmin) / 60.0)
+        self.wobble_dirs = [parts.normal(0, 1, 3) for _ in range(a.harmonics)]
+        self.wobble_dirs = [(d / np.linalg.norm(d)).tolist() for d in self.wobble_dirs]
         self.wobble = [0.0, 0.0, 0.0]  # the tool's angular rate as it shakes, rad/s
         self._vib_vel = [0.0, 0.0, 0.0]
         self.shock = (u(f.valve_shock_m_s2), 2 * math.pi * u(f.valve_shock_hz))
         self.shock_decay = f.valve_shock_decay_s
         self.open_gap, self.length = f.open_gap_mm, f.finger_length_mm
         self.empty_close = f.empty_close_rad
+        self.close_rate = f.empty_close_rate_rad_s
         self.theta = [0.0, 0.0]  # bending about the hinge (rad)
         self.theta_rate = [0.0, 0.0]
         self.theta_accel = [0.0, 0.0]
@@ -65,6 +69,7 @@ class Gripper:
         self.mode_rate = [0.0, 0.0, 0.0]
         self.vibration = [0.0, 0.0, 0.0]  # m/s², added to the gripper's rigid motion
         self.t_s = 0.0
+        self._odd = False
 
     def set_valve(self, on: bool) -> None:
         if on != self.valve_on:
@@ -79,28 +84,42 @@ class Gripper:
         carried_n: float,
         fruit_between: float | None,
         x_mm: float,
-    ) -> None:
+    ) -> bool:
         """Advance by `dt` with the arm at `speed_mm_s`, the fingers carrying `carried_n`
-        along the axis, and a fruit of diameter `fruit_between` (mm) between them."""
+        along the axis, and a fruit of diameter `fruit_between` (mm) between them.
+
+        Returns whether the slower mechanics (bending, vibration) advanced this call."""
         self.t_s += dt
         target = self.supply if self.valve_on else 0.0
         p = self.pressure + (target - self.pressure) * min(1.0, dt / self.tau_p)
         self.pressure = p
 
         # closing: to the fruit, or to each other; fast once the fruit has gone
+        phi, phi_rate = self.phi, self.phi_rate
         if fruit_between is not None:
             blocked = max(0.0, (self.open_gap - fruit_between) / (2 * self.length))
+            goal = min(p, 1.0) * blocked
             k = min(1.0, dt / self.tau_p)
+            for i in (0, 1):
+                rate = (goal - phi[i]) * k / dt
+                phi_rate[i] = rate
+                phi[i] += rate * dt
         else:
-            blocked, k = self.empty_close, min(1.0, dt / 0.012)
-        goal = min(p, 1.0) * blocked
-        phi, phi_rate = self.phi, self.phi_rate
-        for i in (0, 1):
-            rate = (goal - phi[i]) * k / dt
-            phi_rate[i] = rate
-            phi[i] += rate * dt
-        if fruit_between is None and rate > 5.0 and phi[0] >= self.empty_close - 1e-3:
-            self.shocks.append((self.t_s, 0.4 * rate))  # the fingertips meet
+            # nothing between them: they swing shut at the flow-limited rate and knock
+            goal = min(p, 1.0) * self.empty_close
+            for i in (0, 1):
+                step = max(-self.close_rate * dt, min(self.close_rate * dt, goal - phi[i]))
+                was = phi_rate[i]
+                phi_rate[i] = step / dt
+                phi[i] += step
+                if i == 0 and was > 0.5 * self.close_rate and phi_rate[i] < 0.1 * was:
+                    self.shocks.append((self.t_s, 0.8 * was))  # the fingertips meet
+        # the rest is mechanics below 50 Hz that only the sensors feel: it is integrated
+        # at 500 Hz (every other step, over both), which resolves it and halves its cost
+        self._odd = not self._odd
+        if self._odd:
+            return False
+        dt = 2 * dt
 
         # bending under the axial load and the cable's tug (which follows the arm's x)
         theta, theta_rate = self.theta, self.theta_rate
@@ -153,12 +172,21 @@ class Gripper:
         # the shaking tool turns a little about the wrist: its vibration speed / lever
         vv, wob = self._vib_vel, self.wobble
         for i in (0, 1, 2):
-            vv[i] = 0.995 * vv[i] + out[i] * dt  # leaky: the rigid motion is not shaking
+            vv[i] = 0.99 * vv[i] + out[i] * dt  # leaky: the rigid motion is not shaking
         wob[0], wob[1], wob[2] = (
             vv[1] / self.wobble_lever_m,
             -vv[0] / self.wobble_lever_m,
             0.3 * vv[0] / self.wobble_lever_m,
         )
+        if scale > 0.01:
+            # the drives' transmission error: the tool turns by it at each harmonic
+            base = 2 * math.pi * self.vib_f1 * scale * self.transmission_rad
+            for h, d in enumerate(self.wobble_dirs):
+                rate = base * (h + 1) * self.vib_weights[h] * math.cos(self.vib_phase[h] + h)
+                wob[0] += rate * d[0]
+                wob[1] += rate * d[1]
+                wob[2] += rate * d[2]
+        return True
 
     def gravity_on_finger(self, i: int) -> float:
         """How much of the closing angle gravity sees (the closing axis is tilted)."""

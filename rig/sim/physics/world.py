@@ -66,8 +66,8 @@ class SimWorld:
         self._next_emit_ns = None
         self._external: tuple | None = None  # (start xyz, end xyz, t0, span) of a driven move
         self.realistic = config.sim.realistic
-        # called every 1 ms step after the physics: a sensor's own fast internals
-        # (the IMUs' 1 kHz low-pass) that sample between their output samples
+        # called with the hand's mechanics (every 2 ms) after the physics: a sensor's own
+        # fast internals (the IMUs' low-pass) that sample between their output samples
         self.fast_hooks: list[Callable[[float], None]] = []
         if self.realistic:
             sim = config.sim
@@ -231,10 +231,16 @@ class SimWorld:
                 self.trajectory = None
         else:
             pos = prev
-        vel = [(pos[i] - prev[i]) / STEP_S for i in range(3)]
-        self.accel = [(vel[i] - self._vel[i]) / STEP_S for i in range(3)]
-        self._pos, self._vel = pos, vel
-        self.speed_mm_s = math.sqrt(vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2])
+        v0, v1, v2 = (
+            (pos[0] - prev[0]) * 1000.0,
+            (pos[1] - prev[1]) * 1000.0,
+            (pos[2] - prev[2]) * 1000.0,
+        )
+        old = self._vel
+        self.accel = [(v0 - old[0]) * 1000.0, (v1 - old[1]) * 1000.0, (v2 - old[2]) * 1000.0]
+        self._pos, self._vel = pos, [v0, v1, v2]
+        self.speed_mm_s = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        vel = self._vel
         g = self.grasp
         hand = self.hand
         if g is not None:
@@ -243,10 +249,10 @@ class SimWorld:
             carried = g.friction_n
         else:
             between, carried = None, 0.0
-        hand.step(STEP_S, self.speed_mm_s, self.accel, carried, between, pos[0])
         self.t_ns = t
-        for hook in self.fast_hooks:
-            hook(STEP_S)
+        if hand.step(STEP_S, self.speed_mm_s, self.accel, carried, between, pos[0]):
+            for hook in self.fast_hooks:
+                hook(2 * STEP_S)
         if self._next_emit_ns is not None and t >= self._next_emit_ns:
             self.gripper = np.array(pos)
             if self.trajectory is not None:

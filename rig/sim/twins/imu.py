@@ -74,7 +74,7 @@ class ImuParts:
 
 
 class ImuSampler:
-    """The 1 kHz low-pass inside each part and its 150 Hz reading by the board."""
+    """The low-pass inside each part and its 150 Hz reading by the board."""
 
     # filtered channels: body accel x y z (m/s²), finger 0/1 tangential accel (m/s²),
     # finger 0/1 bending rate, finger 0/1 closing rate (rad/s)
@@ -84,7 +84,8 @@ class ImuSampler:
         self.world = world
         self.parts = parts
         self.radius_m = world.config.sim.fingers.imu_radius_mm / 1000.0
-        self.alpha = 1.0 - math.exp(-2 * math.pi * cfg.dlpf_hz / 1000.0)
+        # the part's low-pass, run at the rate the world's hand mechanics advance (500 Hz)
+        self.alpha = 1.0 - math.exp(-2 * math.pi * cfg.dlpf_hz / 500.0)
         self.filtered = [0.0] * self.N
         self._noise = np.empty((0, 18))
         self._rng: np.random.Generator | None = None
