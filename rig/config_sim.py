@@ -79,7 +79,7 @@ class GraspConfig(_Section):
 
     # shear stiffness of both silicone pads together (N/mm): Dragon Skin 20 TDS
     # (G ≈ 0.1 MPa) × contact area 20–50 mm² / pad thickness 2–3 mm, × 2 contacts
-    pad_shear_n_per_mm: Range = (0.8, 2.2)
+    pad_shear_n_per_mm: Range = (1.5, 3.5)
     pad_damping_n_s_per_mm: float = Field(0.004, ge=0, description="pad's viscous shear")
     # interface creep below the static limit: speed at the limit (mm/s) and the force
     # ratio per decade of speed (rubber-like rate dependence; estimate)
@@ -198,6 +198,9 @@ class FingerConfig(_Section):
     # the fingers bend under the axial load mostly in the horizontal plane they close
     # in: the share of the bending that tilts the IMU against gravity (estimate)
     bending_gravity_share: Range = (0.05, 0.25)
+    # vertically the fingers are stiffer; the fruit's weight and the string's vertical
+    # pull bend them down, which gravity does see (N/rad at the tip; estimate)
+    vertical_bending_n_per_rad: Range = (60.0, 120.0)
     # the sensor and camera cables tug on the fingers as the arm moves (estimate)
     cable_tug_n: Range = (0.01, 0.05)
     # the solenoid valve's switching shock at the body (m/s², Hz, s): estimate

@@ -64,6 +64,7 @@ class FruitInGrasp:
         self.tension_n = 0.0
         self.friction_n = 0.0  # the axial force the fingers carry (what the arm feels)
         self.normal_n = 0.0  # per contact
+        self.lift_n = 0.0  # the string's upward pull on the fruit
         self.free_pos: list[float] | None = None  # world position once out of the fingers
         self.free_vel = [0.0, 0.0, 0.0]
         gx, gy, gz = (float(c) for c in gripper_mm)
@@ -174,6 +175,7 @@ class FruitInGrasp:
         sp = self.specimen
         centre = (gripper_mm[0] + self.contact_pos_mm, gripper_mm[1], gripper_mm[2])
         fx, _, fz = self._pull(centre, dt, t_ns)
+        self.lift_n = fz
 
         # normal force: the valve's pressure, less as the fruit slides out past the tips
         pos = self.contact_pos_mm

@@ -37,6 +37,8 @@ class Gripper:
         self.tug_phase = [u((0, 2 * math.pi)) for _ in range(2)]
         self.tilt = [math.radians(u(f.closing_axis_tilt_deg)) for _ in range(2)]
         self.bending_share = [u(f.bending_gravity_share) for _ in range(2)]
+        self.vertical_bend = [u(f.vertical_bending_n_per_rad) for _ in range(2)]
+        self.droop = [0.0, 0.0]  # vertical bending under the fruit's weight (rad)
         # the axial load bends a finger through the contact's offset from its axis
         self.lever = [u(f.load_offset_mm) / f.finger_length_mm for _ in range(2)]
         self.wobble_lever_m = u(a.wobble_lever_mm) / 1000.0
@@ -84,6 +86,7 @@ class Gripper:
         carried_n: float,
         fruit_between: float | None,
         x_mm: float,
+        vertical_n: float = 0.0,
     ) -> bool:
         """Advance by `dt` with the arm at `speed_mm_s`, the fingers carrying `carried_n`
         along the axis, and a fruit of diameter `fruit_between` (mm) between them.
@@ -134,6 +137,12 @@ class Gripper:
             theta_rate[i] += acc * dt
             theta[i] += theta_rate[i] * dt
             self.theta_accel[i] = acc
+
+        # the fruit's weight and the string's vertical pull, shared by the two fingers,
+        # bend them down a little; the fingers settle on it over their own period
+        for i in (0, 1):
+            goal = 0.5 * vertical_n / self.vertical_bend[i]
+            self.droop[i] += (goal - self.droop[i]) * min(1.0, dt * self.wn[i] / 3)
 
         # the arm: speed harmonics and the structural mode rung by acceleration changes
         scale = speed_mm_s / 20.0

@@ -245,12 +245,15 @@ class SimWorld:
         hand = self.hand
         if g is not None:
             g.step(pos, vel, self.accel, hand.pressure, STEP_S, t)
-            between = g.specimen.diameter_mm if g.free_pos is None else None
+            held = g.free_pos is None
+            between = g.specimen.diameter_mm if held else None
             carried = g.friction_n
+            # what the fingers carry downwards: the fruit's weight, less the string's lift
+            vertical = (g.specimen.mass_g * 0.00981 - g.lift_n) if held else 0.0
         else:
-            between, carried = None, 0.0
+            between, carried, vertical = None, 0.0, 0.0
         self.t_ns = t
-        if hand.step(STEP_S, self.speed_mm_s, self.accel, carried, between, pos[0]):
+        if hand.step(STEP_S, self.speed_mm_s, self.accel, carried, between, pos[0], vertical):
             for hook in self.fast_hooks:
                 hook(2 * STEP_S)
         if self._next_emit_ns is not None and t >= self._next_emit_ns:

@@ -1,0 +1,478 @@
+"""The simulated calibration study behind docs/simulation.md, through the `rig` command.
+
+It records lab and plant sessions on the realistic simulated world with seeds of its
+own, labels them (`rig label`), builds one dataset split by session (`rig dataset
+build --train … --val … --test … --plant …`), runs `rig analyze ablation` (the paper's
+single-sensor table, on the validation split and then the test split) and `rig analyze
+combos` (the twelve combinations' events, test and plant), scores the labeller on
+further sessions (`rig label --score`), and writes docs/simulation.md with every figure
+beside the paper's.
+
+- lab: `--train-sessions` × `--trials` trials of `rig/rigs/sim-mixed.toml` (each session
+  holds fixed-point and magnet trials, half each, in a drawn order, with the `pick`
+  protocol so the simulated operator may release), one validation and one test session;
+- plant: `--plant-trials` trials of `rig/rigs/sim-plant.toml` (fruit on its plant; the
+  `slip` protocol, since nobody releases anything);
+- labeller: two more sessions (`--label-seeds`), scored against `/sim/truth`.
+
+Each step skips what is already there, so a run that stopped goes on where it was:
+
+    .venv/bin/python bench/sim_study.py --out study/          # about an hour on 2 cores
+    .venv/bin/python bench/sim_study.py --out study/ --report-only
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+# the `rig` command of this environment, as the README runs it
+RIG = [str(Path(sys.executable).with_name("rig"))]
+MIXED = ROOT / "rig" / "rigs" / "sim-mixed.toml"
+PLANT = ROOT / "rig" / "rigs" / "sim-plant.toml"
+CLASSES = ("no_slip", "slip", "failed_grasp", "successful_pick")
+CLASS_LABELS = ("No Slip", "Slip", "Failed Grasp", "Successful Pick")
+SENSORS = (
+    "imu",
+    "ir",
+    "tension",
+    "tactile",
+    "camera_com",
+    "camera_regions",
+    "camera_pixels",
+    "camera_pca",
+)
+SENSOR_LABELS = ("IMU", "IR", "Tension", "Tactile", "COM", "Regions", "Pixel", "PCA")
+# the paper's ablation table (validation F1 %): RF, LSTM; per sensor: NS, S, FG, SP
+PAPER_ABLATION = {
+    "imu": ((96, 66, 97, 69), (97, 73, 99, 75)),
+    "ir": ((98, 83, 100, 85), (96, 85, 99, 85)),
+    "tension": ((96, 82, 100, 90), (94, 84, 100, 87)),
+    "tactile": ((96, 85, 89, 86), (94, 85, 87, 83)),
+    "camera_com": ((96, 71, 100, 82), (95, 74, 100, 89)),
+    "camera_regions": ((95, 60, 100, 63), (96, 70, 100, 76)),
+    "camera_pixels": ((93, 65, 100, 71), (95, 66, 100, 68)),
+    "camera_pca": ((94, 73, 98, 71), (93, 72, 97, 72)),
+}
+EVENTS = (
+    "missed_slip",
+    "false_slip",
+    "missed_successful_pick",
+    "false_successful_pick",
+    "missed_failed_grasp",
+    "false_failed_grasp",
+    "unsustained_successful_pick",
+)
+EVENT_LABELS = (
+    "Missed Slips",
+    "False Slips",
+    "Missed Successful Pick",
+    "False Successful Pick",
+    "Missed Failed Grasp",
+    "False Failed Grasp",
+    "Unsustained Successful Pick",
+)
+# the paper's results table: per combination, per event, (test RF, test LSTM, plant RF,
+# plant LSTM); 50 test trials (25/25) and 30 plant trials (15/15)
+_P = {
+    "imu+ir": "4 4 3 4|0 0 0 0|0 0 1 1|3 4 3 3|0 0 0 0|0 0 0 0|1 1 14 14",
+    "imu+ir+tension": "2 2 2 2|0 0 0 0|1 1 0 0|3 3 1 2|0 0 0 0|0 0 0 0|1 1 5 4",
+    "imu+ir+tactile": "3 3 2 2|0 0 0 0|2 2 2 2|3 4 3 3|0 0 0 0|0 0 0 0|1 1 13 13",
+    "imu+ir+tension+tactile": "3 4 0 2|0 0 0 0|0 1 0 0|3 3 1 1|0 0 0 0|0 0 0 0|1 1 3 3",
+    "imu+tension+tactile": "3 3 1 2|0 0 0 0|0 1 0 0|3 3 1 2|0 0 0 0|0 0 0 0|1 1 4 4",
+    "imu+tension": "2 3 2 2|0 0 0 0|0 1 0 0|3 3 1 2|0 0 0 0|0 0 0 0|1 1 5 5",
+    "imu+tactile": "3 3 2 3|0 0 0 0|2 2 2 2|3 3 3 3|0 0 0 0|0 0 0 0|2 2 14 14",
+    "imu+ir+camera_com": "3 4 3 2|0 0 0 0|2 1 1 1|3 4 0 0|0 0 0 0|0 0 0 0|3 2 14 14",
+    "imu+camera_com": "4 3 2 3|0 0 0 0|2 2 2 1|4 4 1 1|0 0 0 0|0 0 0 0|3 2 13 13",
+    "imu+tension+camera_com": "3 4 2 2|0 0 0 0|1 1 1 1|3 3 2 2|0 0 0 0|0 0 0 0|1 1 5 4",
+    "imu+ir+tension+tactile+camera_com": "3 3 1 2|0 0 0 0|0 0 0 0|2 3 1 1|0 0 0 0|0 0 0 0|1 1 2 3",
+    "imu+tension+tactile+camera_com": "3 3 0 0|0 0 0 0|0 0 0 0|2 3 0 1|0 0 0 0|0 0 0 0|1 1 3 3",
+}
+PAPER_EVENTS = {
+    k: {
+        e: tuple(int(x) for x in cell.split()) for e, cell in zip(EVENTS, v.split("|"), strict=True)
+    }
+    for k, v in _P.items()
+}
+WITHIN = 10  # F1 points
+
+
+def run(cmd: list, log: Path) -> None:
+    """Run one `rig` command (niced), its output appended to `log`; fail loudly."""
+    with open(log, "a") as f:
+        f.write(f"$ {' '.join(str(c) for c in cmd)}\n")
+        f.flush()
+        done = subprocess.run(
+            ["nice", "-n", "5", *map(str, cmd)], cwd=ROOT, stdout=f, stderr=subprocess.STDOUT
+        )
+    if done.returncode != 0:
+        raise SystemExit(f"failed ({done.returncode}): {' '.join(map(str, cmd))}; see {log}")
+
+
+def sessions_in(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.glob("*") if (p / "session.json").exists())
+
+
+def record(out: Path, args, log: Path) -> dict[str, list[Path]]:
+    plan = []
+    for i in range(args.train_sessions):
+        plan.append(("train", MIXED, "pick", args.trials, args.seed + 1 + i))
+    plan.append(("val", MIXED, "pick", args.trials, args.seed + 100))
+    plan.append(("test", MIXED, "pick", args.trials, args.seed + 200))
+    plan.append(("plant", PLANT, "slip", args.plant_trials, args.seed + 300))
+    for j, s in enumerate(args.label_seeds):
+        plan.append(("labeller", MIXED, "pick", args.label_trials, s + j))
+
+    def one(item):
+        split, rig, protocol, n, seed = item
+        folder = out / "sessions" / split / f"seed-{seed}"
+        if sessions_in(folder):
+            return
+        cmd = [*RIG, "run", "--rig", rig, "--protocol", protocol, "--n", n, "--seed", seed]
+        run([*cmd, "--headless", "--out", folder], log)
+
+    with ThreadPoolExecutor(args.parallel) as pool:
+        list(pool.map(one, plan))
+    splits: dict[str, list[Path]] = {}
+    for split in ("train", "val", "test", "plant", "labeller"):
+        splits[split] = [
+            s for f in sorted((out / "sessions" / split).glob("seed-*")) for s in sessions_in(f)
+        ]
+    return splits
+
+
+def label(splits, log: Path) -> None:
+    for sessions in splits.values():
+        for s in sessions:
+            if not (s / "labels").exists():
+                run([*RIG, "label", s], log)
+
+
+def score_labeller(splits, out: Path) -> dict:
+    sys.path.insert(0, str(ROOT))
+    from datasets.labelling import label_session
+    from datasets.score import SessionScore
+
+    scores = [r.score for s in splits["labeller"] for r in label_session(s, score=True)]
+    total = SessionScore(scores)
+    result = {
+        "sessions": [str(s) for s in splits["labeller"]],
+        "trials": len(scores),
+        "agreement": total.agreement,
+        "separation_median_s": total.median_error_s("separation_error_s"),
+        "failure_median_s": total.median_error_s("failure_error_s"),
+        "slips_required": total.slips_required,
+        "slips_found": total.slips_found,
+        "outcomes_wrong": total.outcome_mismatches,
+    }
+    (out / "labeller.json").write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+def build(splits, out: Path, log: Path) -> Path:
+    data = out / "data"
+    if not (data / "manifest.json").exists():
+        cmd = [*RIG, "dataset", "build", "--out", data]
+        for split in ("train", "val", "test", "plant"):
+            cmd += [f"--{split}", *splits[split]]
+        run(cmd, log)
+    return data
+
+
+def analyze(data: Path, out: Path, args, log: Path) -> None:
+    models = ["--model", "both"] if args.lstm else ["--model", "rf"]
+    for split in ("val", "test"):
+        folder = out / f"ablation-{split}"
+        if not (folder / "results.json").exists():
+            cmd = [*RIG, "analyze", "ablation", "--dataset", data, "--split", split, *models]
+            run([*cmd, "--out", folder, "--overwrite"], log)
+    folder = out / "combos"
+    if not (folder / "results.json").exists() and not args.skip_combos:
+        combos_models = ["--model", "both"] if args.lstm_combos else ["--model", "rf"]
+        cmd = [*RIG, "analyze", "combos", "--dataset", data, *combos_models]
+        run([*cmd, "--out", folder, "--overwrite"], log)
+
+
+# --- the report ----------------------------------------------------------------------
+
+
+def _f1(result: dict, sensor: str, kind: str, cls: str) -> float | None:
+    r = result["results"].get(sensor, {}).get(kind)
+    return None if r is None else 100 * r["per_class"][cls]["f1"]
+
+
+def ablation_section(result: dict, split: str) -> tuple[str, dict]:
+    kinds = [k for k in ("rf", "lstm") if k in result["models"]]
+    lines = [
+        f"F1 per class on the **{split}** split (%), simulator beside the paper's validation "
+        "figure: `sim (paper)`; bold where the simulator is within ±10 points.",
+        "",
+    ]
+    tally = {}
+    for kind in kinds:
+        idx = 0 if kind == "rf" else 1
+        within = total = 0
+        lines.append(f"**{'Random forest' if kind == 'rf' else 'LSTM'}**")
+        lines.append("")
+        for group in (SENSORS[:4], SENSORS[4:]):
+            head = [SENSOR_LABELS[SENSORS.index(s)] for s in group]
+            lines.append("| | " + " | ".join(head) + " |")
+            lines.append("|---" * (len(group) + 1) + "|")
+            for c, cl in zip(CLASSES, CLASS_LABELS, strict=True):
+                row = [cl]
+                for s in group:
+                    paper = PAPER_ABLATION[s][idx][CLASSES.index(c)]
+                    sim = _f1(result, s, kind, c)
+                    if sim is None:
+                        row.append(f"– ({paper})")
+                        continue
+                    ok = abs(sim - paper) <= WITHIN
+                    within += ok
+                    total += 1
+                    cell = f"{sim:.0f} ({paper})"
+                    row.append(f"**{cell}**" if ok else cell)
+                lines.append("| " + " | ".join(row) + " |")
+            lines.append("")
+        lines.append(f"{within} of {total} cells within ±{WITHIN} points of the paper's.")
+        lines.append("")
+        tally[kind] = (within, total)
+    return "\n".join(lines), tally
+
+
+def findings(ablation: dict, combos: dict | None) -> list[str]:
+    """The paper's findings, checked on the simulator (RF)."""
+    out = []
+
+    def f(s, c):
+        return _f1(ablation, s, "rf", c)
+
+    easiest = []
+    for s in SENSORS:
+        if s == "tactile":
+            continue
+        scores = {c: f(s, c) for c in CLASSES}
+        easiest.append(max(scores, key=scores.get) == "failed_grasp")
+    out.append(
+        f"- failed grasp the easiest class for every sensor but tactile: "
+        f"{'holds' if all(easiest) else 'does not hold'} "
+        f"({sum(easiest)} of {len(easiest)} sensors)"
+    )
+    four = ("imu", "ir", "tension", "tactile")
+    for c, name in (("slip", "slip"), ("successful_pick", "successful pick")):
+        weakest = min(four, key=lambda s: f(s, c))
+        out.append(
+            f"- IMU alone the weakest of IMU/IR/tension/tactile on {name}: "
+            f"{'holds' if weakest == 'imu' else f'does not hold (weakest: {weakest})'} "
+            f"({', '.join(f'{s} {f(s, c):.0f}' for s in four)})"
+        )
+    best = max(four, key=lambda s: f(s, "successful_pick"))
+    out.append(
+        f"- tension the best of those four on successful pick: "
+        f"{'holds' if best == 'tension' else f'does not hold (best: {best})'}"
+    )
+    if combos is not None and "plant" in combos["splits"]:
+
+        def usp(k):
+            r = combos["results"][k].get("rf")
+            return r["splits"]["plant"]["events"]["counts"]["unsustained_successful_pick"]
+
+        pairs = [
+            ("imu+ir", "imu+ir+tension"),
+            ("imu+ir+tactile", "imu+ir+tension+tactile"),
+            ("imu+tactile", "imu+tension+tactile"),
+            ("imu+camera_com", "imu+tension+camera_com"),
+        ]
+        cut = [usp(b) <= usp(a) for a, b in pairs]
+        detail = ", ".join(f"{a} {usp(a)} → +tension {usp(b)}" for a, b in pairs)
+        out.append(
+            f"- adding tension cuts unsustained successful picks on plant data: "
+            f"{'holds' if all(cut) and any(usp(b) < usp(a) for a, b in pairs) else 'does not hold'}"
+            f" ({detail})"
+        )
+    return out
+
+
+def combos_section(result: dict) -> str:
+    has_plant = "plant" in result["splits"]
+    lines = [
+        "Events per combination, RF (LSTM where run); each cell `sim | paper`. Test: "
+        f"{_split_line(result, 'test')}; plant: "
+        f"{_split_line(result, 'plant') if has_plant else 'none'}.",
+        "",
+        "| combination | event | test sim | test paper | plant sim | plant paper |",
+        "|---|---|---|---|---|---|",
+    ]
+    for k in result["combinations"]:
+        for e, el in zip(EVENTS, EVENT_LABELS, strict=True):
+            paper = PAPER_EVENTS[k][e]
+            cells = []
+            for split in ("test", "plant"):
+                vals = []
+                for kind in ("rf", "lstm"):
+                    r = result["results"][k].get(kind)
+                    if r is None or split not in r["splits"]:
+                        continue
+                    vals.append(r["splits"][split]["events"]["counts"][e])
+                cells.append(
+                    "–" if not vals else (f"{vals[0]}" + (f" ({vals[1]})" if len(vals) > 1 else ""))
+                )
+            lines.append(
+                f"| {result['labels'][k]} | {el} | {cells[0]} | {paper[0]} ({paper[1]}) | "
+                f"{cells[1]} | {paper[2]} ({paper[3]}) |"
+            )
+    return "\n".join(lines)
+
+
+def _split_line(result: dict, split: str) -> str:
+    info = result["dataset"]["splits"].get(split, {})
+    outcomes = ", ".join(f"{v} {k}" for k, v in sorted(info.get("outcomes", {}).items()))
+    return f"{info.get('trials', 0)} trials ({outcomes})"
+
+
+def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
+    val = json.loads((out / "ablation-val" / "results.json").read_text())
+    test_path = out / "ablation-test" / "results.json"
+    test = json.loads(test_path.read_text()) if test_path.exists() else None
+    combos_path = out / "combos" / "results.json"
+    combos = json.loads(combos_path.read_text()) if combos_path.exists() else None
+    meta = json.loads((out / "study.json").read_text())
+    val_text, val_tally = ablation_section(val, "val")
+    parts = [
+        "# The simulated world, calibrated against the paper",
+        "",
+        "Generated by `bench/sim_study.py` (do not edit by hand); what the world models, and "
+        "the source of each magnitude, is in the second half of this page.",
+        "",
+        "## The study",
+        "",
+        f"- command: `{meta['command']}`, at commit `{meta['commit']}`, {meta['date']}, "
+        f"{meta['seconds'] / 60:.0f} min on {os.cpu_count()} cores",
+        f"- seeds: lab train {meta['seeds']['train']}, val {meta['seeds']['val']}, test "
+        f"{meta['seeds']['test']}, plant {meta['seeds']['plant']}, labeller "
+        f"{meta['seeds']['labeller']}; none of them was used while the world was tuned "
+        "(tuning used seeds 500–502 and other small sessions)",
+        f"- dataset `{out / 'data'}`: {_split_line(val, 'train')} train, "
+        f"{_split_line(val, 'val')} val, {_split_line(val, 'test')} test, "
+        f"{_split_line(val, 'plant')} plant; split by session",
+        "- the pipeline: `rig label` → `rig dataset build --train … --val … --test … --plant …` "
+        "→ `rig analyze ablation --split val|test` → `rig analyze combos`",
+        "",
+        "## Single-sensor ablation (the paper's table 3)",
+        "",
+        val_text,
+    ]
+    for kind, (w, t) in val_tally.items():
+        parts.append(
+            f"Target for the RF: at least 24 of 32 cells within ±10 points — "
+            f"**{'reached' if w >= 24 else 'not reached'}** ({kind}: {w} of {t})."
+            if kind == "rf"
+            else ""
+        )
+    parts += ["", "### The paper's findings, on the simulator (RF, validation)", ""]
+    parts += findings(val, combos)
+    if test is not None:
+        test_text, _ = ablation_section(test, "test")
+        parts += [
+            "",
+            "### The same ablation on the test split (reported after tuning)",
+            "",
+            test_text,
+        ]
+    if combos is not None:
+        parts += [
+            "",
+            "## The twelve combinations (the paper's results table)",
+            "",
+            combos_section(combos),
+        ]
+    if labeller is not None:
+        lab = labeller
+        sep = lab["separation_median_s"]
+        fail = lab["failure_median_s"]
+        parts += [
+            "",
+            "## The automatic labeller on the realistic world",
+            "",
+            f"`rig label --score` on {lab['trials']} trials of sessions never tuned on "
+            f"(seeds {meta['seeds']['labeller']}):",
+            "",
+            f"- agreement with `/sim/truth`: {100 * lab['agreement']:.2f} % of samples "
+            f"(target ≥ 98 %: {'reached' if lab['agreement'] >= 0.98 else 'not reached'})",
+            f"- separation time error, median: {'–' if sep is None else f'{1000 * sep:.1f} ms'}; "
+            f"failure time error, median: {'–' if fail is None else f'{1000 * fail:.1f} ms'} "
+            "(target ≤ 20 ms)",
+            f"- slips longer than 100 ms found: {lab['slips_found']} of {lab['slips_required']} "
+            f"(target ≥ 95 %); outcomes wrong: {lab['outcomes_wrong']}",
+        ]
+    kept = doc.read_text() if doc.exists() else ""
+    model = kept[kept.index(MARKER) :] if MARKER in kept else MARKER + "\n"
+    doc.write_text("\n".join(parts) + "\n\n" + model)
+
+
+# docs/simulation.md below this line is written by hand (the world's model and sources)
+MARKER = "<!-- below: the world's model, written by hand; bench/sim_study.py keeps it -->"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", type=Path, required=True, help="study folder (resumable)")
+    p.add_argument("--doc", type=Path, default=ROOT / "docs" / "simulation.md")
+    p.add_argument("--seed", type=int, default=7000, help="base of the study's seeds")
+    p.add_argument("--train-sessions", type=int, default=5)
+    p.add_argument("--trials", type=int, default=50, help="trials per lab session")
+    p.add_argument("--plant-trials", type=int, default=30)
+    p.add_argument("--label-seeds", type=int, nargs="*", default=[9100])
+    p.add_argument("--label-trials", type=int, default=20)
+    p.add_argument("--parallel", type=int, default=2, help="sessions recorded at once")
+    p.add_argument("--no-lstm", dest="lstm", action="store_false", help="ablation RF only")
+    p.add_argument("--lstm-combos", action="store_true", help="combos with the LSTM too")
+    p.add_argument("--skip-combos", action="store_true")
+    p.add_argument("--report-only", action="store_true")
+    args = p.parse_args(argv)
+    out = args.out.resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    log = out / "study.log"
+    start = time.perf_counter()
+    splits = record(out, args, log) if not args.report_only else None
+    if splits is None:
+        splits = {
+            s: [x for f in sorted((out / "sessions" / s).glob("seed-*")) for x in sessions_in(f)]
+            for s in ("train", "val", "test", "plant", "labeller")
+        }
+    labeller = None
+    if not args.report_only:
+        label(splits, log)
+        labeller = score_labeller(splits, out)
+        data = build(splits, out, log)
+        analyze(data, out, args, log)
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
+        ).stdout.strip()
+        meta = {
+            "command": "python bench/sim_study.py " + " ".join(argv or sys.argv[1:]),
+            "commit": commit,
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+            "seconds": time.perf_counter() - start,
+            "seeds": {
+                "train": [args.seed + 1 + i for i in range(args.train_sessions)],
+                "val": args.seed + 100,
+                "test": args.seed + 200,
+                "plant": args.seed + 300,
+                "labeller": [s + j for j, s in enumerate(args.label_seeds)],
+            },
+        }
+        (out / "study.json").write_text(json.dumps(meta, indent=2) + "\n")
+    elif (out / "labeller.json").exists():
+        labeller = json.loads((out / "labeller.json").read_text())
+    report(out, args.doc, args, labeller)
+    print(f"wrote {args.doc}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
