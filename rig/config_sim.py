@@ -49,8 +49,10 @@ class TomatoConfig(_Section):
     diameter_limits_mm: Range = (20.0, 35.0)
     # fruit density near that of water (tomatoes barely sink): mass → size
     density_g_cm3: Range = (0.95, 1.03)
-    # across-the-fingers diameter / volume-equivalent diameter (not perfect spheres)
+    # across-the-fingers diameter / volume-equivalent diameter (not perfect spheres),
+    # and the outline's ellipticity in the plane the fruit turns in
     shape_ratio: Range = (0.93, 1.07)
+    ellipticity: Range = (0.0, 0.04)
     # effective contact modulus E* of the fruit (MPa): estimate from cherry tomato
     # compression stiffness of a few N/mm through Hertz's law
     contact_modulus_mpa: Range = (0.15, 0.5)
@@ -64,7 +66,7 @@ class TomatoConfig(_Section):
     albedo: Range = (0.55, 0.85)
     # near-infrared (940 nm) reflectance of the skin and of the green calyx: estimate
     # (fruit skin and leaf tissue both scatter strongly in the NIR plateau)
-    nir_reflectance: Range = (0.45, 0.7)
+    nir_reflectance: Range = (0.54, 0.62)
     calyx_nir_reflectance: Range = (0.3, 0.45)
     # trials one tomato serves before the operator replaces it (paper: "periodically
     # replaced" after damage from repeated use)
@@ -101,11 +103,11 @@ class GraspConfig(_Section):
     # the operator's seat: along the finger (+ towards the tips) and the calyx angle
     # off the string's line (estimate: the stand's mount places the fruit to within a
     # millimetre; the calyx by eye, tens of degrees)
-    seat_offset_mm: Range = (-0.8, 0.8)
+    seat_offset_mm: Range = (-0.4, 0.4)
     calyx_misalignment_deg: Range = (-40.0, 40.0)
     # settling as the pads conform when pressure comes on: towards the palm (mm), and
     # how fast (s); the interface does not slide
-    settle_mm: Range = (0.0, 1.2)
+    settle_mm: Range = (0.0, 0.6)
     settle_time_s: Range = (0.06, 0.2)
     # torsion resisted by the two patches: (2/3)·μ·N·a each; rotation damping
     torsion_damping_n_mm_s: float = Field(0.6, gt=0, description="N·mm·s/rad")
@@ -242,7 +244,7 @@ class FsrConfig(_Section):
     # load until a knock, such as the fingertips meeting, shakes them free), N and
     # m/s² (estimate)
     tension_preload_n: Range = (0.03, 0.12)
-    pin_friction_n: Range = (0.08, 0.3)
+    pin_friction_n: Range = (0.03, 0.12)
     pin_release_m_s2: float = Field(4.0, gt=0)
     # the tactile FSR under the finger's silicone: its place along the finger from the
     # nominal contact (mm), the silicone's spread (mm) and relaxation (s)

@@ -35,7 +35,11 @@ class Gripper:
         self.zeta = [u(f.damping_ratio) for _ in range(2)]
         self.tug_n = [u(f.cable_tug_n) for _ in range(2)]
         self.tug_phase = [u((0, 2 * math.pi)) for _ in range(2)]
-        self.tilt = [math.radians(u(f.closing_axis_tilt_deg)) for _ in range(2)]
+        # the closing axis leans off the vertical by a few degrees, in its own direction
+        tilt = [math.radians(u(f.closing_axis_tilt_deg)) for _ in range(2)]
+        azimuth = [u((0.0, 2 * math.pi)) for _ in range(2)]
+        self.tilt_x = [math.sin(t) * math.cos(a) for t, a in zip(tilt, azimuth, strict=True)]
+        self.tilt_y = [math.sin(t) * math.sin(a) for t, a in zip(tilt, azimuth, strict=True)]
         self.bending_share = [u(f.bending_gravity_share) for _ in range(2)]
         self.vertical_bend = [u(f.vertical_bending_n_per_rad) for _ in range(2)]
         self.droop = [0.0, 0.0]  # vertical bending under the fruit's weight (rad)
@@ -72,6 +76,8 @@ class Gripper:
         self.vibration = [0.0, 0.0, 0.0]  # m/s², added to the gripper's rigid motion
         self.t_s = 0.0
         self._odd = False
+        # the largest squared body acceleration (x, z) since a part last looked (m²/s⁴)
+        self.peak_knock = 0.0
 
     def set_valve(self, on: bool) -> None:
         if on != self.valve_on:
@@ -115,7 +121,8 @@ class Gripper:
                 was = phi_rate[i]
                 phi_rate[i] = step / dt
                 phi[i] += step
-                if i == 0 and was > 0.5 * self.close_rate and phi_rate[i] < 0.1 * was:
+                arrived = abs(goal - phi[i]) < 1e-9
+                if i == 0 and arrived and was > 0.5 * self.close_rate:
                     self.shocks.append((self.t_s, 0.8 * was))  # the fingertips meet
         # the rest is mechanics below 50 Hz that only the sensors feel: it is integrated
         # at 500 Hz (every other step, over both), which resolves it and halves its cost
@@ -178,6 +185,7 @@ class Gripper:
                     out[2] += ring
             self.shocks = alive
         self.vibration = out
+        self.peak_knock = max(self.peak_knock, out[0] * out[0] + out[2] * out[2])
         # the shaking tool turns a little about the wrist: its vibration speed / lever
         vv, wob = self._vib_vel, self.wobble
         for i in (0, 1, 2):
@@ -197,6 +205,7 @@ class Gripper:
                 wob[2] += rate * d[2]
         return True
 
-    def gravity_on_finger(self, i: int) -> float:
-        """How much of the closing angle gravity sees (the closing axis is tilted)."""
-        return math.sin(self.tilt[i]) * self.phi[i]
+    def gravity_on_finger(self, i: int) -> tuple[float, float]:
+        """How much of the closing angle gravity sees on the IMU's x and y (the closing
+        axis is tilted)."""
+        return self.tilt_x[i] * self.phi[i], self.tilt_y[i] * self.phi[i]

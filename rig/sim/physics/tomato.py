@@ -99,7 +99,7 @@ def draw_tomatoes(rng: np.random.Generator, cfg: SimWorldConfig, n: int) -> list
             d = (6 * volume_cm3 / math.pi) ** (1 / 3) * 10 * u(t.shape_ratio)
             mu_s = u(t.static_friction)
             base = {
-                "ell": float(rng.uniform(0.0, 0.08)),
+                "ell": u(t.ellipticity),
                 "d": min(max(d, t.diameter_limits_mm[0]), t.diameter_limits_mm[1]),
                 "m": mass,
                 "e": u(t.contact_modulus_mpa),

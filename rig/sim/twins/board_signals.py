@@ -95,9 +95,9 @@ class RealisticBoardSignals:
         inertia = -FRONT_MASS_KG * (w.accel[0] / 1000.0 + w.hand.vibration[0])
         cable = self.cable_n * math.sin(pos[0] / 60.0 + self.cable_phase)
         axial = carried + inertia + cable
-        vib = w.hand.vibration
-        if vib[0] * vib[0] + vib[2] * vib[2] > self.pin_release_sq:
+        if w.hand.peak_knock > self.pin_release_sq:  # a knock since the last sample
             self.pins.jolt(axial)
+        w.hand.peak_knock = 0.0
         through_pins = self.pins(axial)
         on_fsr = self.pad(self.preload_n + max(0.0, through_pins), dt)
         tension = self.tension_fsr.counts(on_fsr, dt)

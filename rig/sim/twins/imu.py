@@ -139,12 +139,14 @@ class ImuSampler:
         share = h.bending_share
         # fingers bend and close mostly about the vertical: gravity sees the bending's
         # tilted share and the closing axis's tilt; the tangential accel is horizontal
+        gx0, gy0 = h.gravity_on_finger(0)
+        gx1, gy1 = h.gravity_on_finger(1)
         physical = [
-            s[0] + gravity * (share[0] * math.sin(th0) + h.droop[0]),
-            s[1] + gravity * h.gravity_on_finger(0) + s[3],
+            s[0] + gravity * (share[0] * math.sin(th0) + h.droop[0] + gx0),
+            s[1] + gravity * gy0 + s[3],
             bz, s[9], s[10] + share[0] * s[5], s[11] + s[7] + s[5],
-            s[0] + gravity * (share[1] * math.sin(th1) + h.droop[1]),
-            s[1] - gravity * h.gravity_on_finger(1) - s[4],
+            s[0] + gravity * (share[1] * math.sin(th1) + h.droop[1] + gx1),
+            s[1] - gravity * gy1 - s[4],
             bz, s[9], s[10] + share[1] * s[6], s[11] - (s[8] + s[6]),
             s[0], s[1], bz, s[9], s[10], s[11],
         ]  # fmt: skip
