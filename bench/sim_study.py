@@ -185,8 +185,11 @@ def build(splits, out: Path, log: Path) -> Path:
 
 
 def analyze(data: Path, out: Path, args, log: Path) -> None:
-    models = ["--model", "both"] if args.lstm else ["--model", "rf"]
+    # the paper's ablation table is on validation, RF and LSTM; the test split's ablation
+    # (reported after tuning) and the combinations take the forest only unless asked
     for split in ("val", "test"):
+        both = args.lstm and (split == "val" or args.lstm_test)
+        models = ["--model", "both" if both else "rf"]
         folder = out / f"ablation-{split}"
         if not (folder / "results.json").exists():
             cmd = [*RIG, "analyze", "ablation", "--dataset", data, "--split", split, *models]
@@ -431,6 +434,7 @@ def main(argv=None) -> int:
     p.add_argument("--parallel", type=int, default=2, help="sessions recorded at once")
     p.add_argument("--no-lstm", dest="lstm", action="store_false", help="ablation RF only")
     p.add_argument("--lstm-combos", action="store_true", help="combos with the LSTM too")
+    p.add_argument("--lstm-test", action="store_true", help="test-split ablation with the LSTM")
     p.add_argument("--skip-combos", action="store_true")
     p.add_argument("--report-only", action="store_true")
     args = p.parse_args(argv)

@@ -14,28 +14,30 @@ every threshold is a field of `AutoLabelConfig` (CLI flags or a TOML/JSON file):
 3. **Failure** (the fruit left the fingers): the load cell must first have carried
    `carry_force_n` (0.5 N); the failure is the first later sample below `empty_force_n`
    (0.25 N) that stays below it for `empty_hold_s` (0.2 s) or to the end — the fingers
-   carry nothing any more. A drop that follows a release within `release_window_s` is
-   the separation, not a failure. Where the load cell never carried, a fallback: IR below
-   `ir_empty_fraction` (0.1) of its level before the pull and tactile below
-   `tactile_empty_counts` (20) for `empty_hold_s`.
+   carry nothing any more. The gripper rings as the fruit lets go and the load cell
+   feels its inertia either way, so "below" is judged on the force's running median
+   over `ring_samples` (15) samples, and the failure is the first raw sample below
+   empty within that median's half-window. A drop that follows a release within
+   `release_window_s` is the separation, not a failure. Where the load cell never
+   carried, a fallback: IR below `ir_empty_fraction` (0.1) of its level before the pull
+   and tactile below `tactile_empty_counts` (20) for `empty_hold_s`.
 4. **Slip** (the fruit's skin sliding on the pads; the simulator's truth calls it slip
-   above 0.5 mm/s): the fruit moves away from the palm at about the arm's speed, so
-   the IR reflectance falls fast for its level, while the string stops stretching, so
-   the load cell stops rising. The pads' own shear and creep move the fruit too, but
-   at a millimetre a second or so, and with the force still rising. A sample is
-   slipping where the least-squares slope over `slope_samples` (9) centred samples of
-   IR, divided by the IR's level above `ir_floor_counts` (20), falls faster than
-   `ir_slip_rate` (1.6 per second: 15 mm/s at 20 mm from the palm), or that of tactile
-   (by its level above `tactile_floor_counts`) faster than `tactile_slip_rate` (2.5
-   per second), while the load cell carries at least `slip_min_force_n` (0.3 N) and
-   its slope over `force_slope_samples` (25) samples is below `force_rise_limit_n_s`
-   (1.0 N/s). Runs closer than `merge_gap_s` (0.05 s) merge; runs shorter than
-   `min_slip_s` (0.03 s), or over which IR and tactile together fell less than
-   `min_drop_counts` (8), are noise and dropped. Slips end at the failure or the
+   above 0.5 mm/s): the fruit moves away from the palm, so the IR reflectance falls,
+   and falls fast *for its level* (the IR falls about as 1/d² with the fruit's
+   distance d, so a relative rate is a speed over a distance). The pads' own shear as
+   the load rises moves the fruit too, but slower. A sample is slipping where the
+   least-squares slope over `slope_samples` (15) centred samples of IR, divided by the
+   IR's level above `ir_floor_counts` (20), falls faster than `ir_slip_rate` (0.6 per
+   second), or that of tactile (by its level above `tactile_floor_counts`, 5) faster
+   than `tactile_slip_rate` (2.5 per second), while the load cell carries at least
+   `slip_min_force_n` (0.3 N). Runs closer than `merge_gap_s` (0.05 s) merge; runs
+   shorter than `min_slip_s` (0.03 s), or over which IR and tactile together fell less
+   than `min_drop_counts` (8), are noise and dropped. Slips end at the failure or the
    separation at the latest. The slope window smears a run's start by half a window,
    so each start is moved to the first sample at which IR or tactile has left its
    level before the run (the median of the `slope_samples` before it) by
-   `onset_margin_counts` (3 counts, about four times the ADC noise).
+   `onset_margin_counts` (3 counts, about four times the ADC noise), never back into
+   the slip before.
 
 On simulated sessions `rig label --score` compares the result with `/sim/truth`.
 """
@@ -64,15 +66,14 @@ class AutoLabelConfig:
     carry_force_n: float = 0.5
     empty_force_n: float = 0.25
     empty_hold_s: float = 0.2
+    ring_samples: int = 15
     ir_empty_fraction: float = 0.1
     tactile_empty_counts: float = 20.0
-    slope_samples: int = 9
-    ir_slip_rate: float = 1.6
+    slope_samples: int = 15
+    ir_slip_rate: float = 0.6
     tactile_slip_rate: float = 2.5
     ir_floor_counts: float = 20.0
     tactile_floor_counts: float = 5.0
-    force_slope_samples: int = 25
-    force_rise_limit_n_s: float = 1.0
     slip_min_force_n: float = 0.3
     merge_gap_s: float = 0.05
     min_slip_s: float = 0.03
@@ -80,8 +81,8 @@ class AutoLabelConfig:
     onset_margin_counts: float = 3.0
 
     def __post_init__(self) -> None:
-        if self.slope_samples < 3 or self.force_slope_samples < 3:
-            raise DatasetError("slope_samples and force_slope_samples must be at least 3")
+        if self.slope_samples < 3:
+            raise DatasetError("slope_samples must be at least 3")
         for f in fields(self):
             if getattr(self, f.name) < 0:
                 raise DatasetError(f"labeller threshold {f.name} must not be negative")
@@ -188,9 +189,16 @@ def _failure(t, force, span_start, span_end, ir, tactile, cfg) -> int | None:
     carried = np.flatnonzero(force[i_start:i_end] >= cfg.carry_force_n)
     if len(carried):
         first = i_start + int(carried[0])
-        empty = force[first:i_end] < cfg.empty_force_n
-        i = _first_run(empty, hold_n)
-        return None if i is None else int(t[first + i])
+        # the gripper rings when the fruit lets go and the load cell feels its inertia
+        # swing either way: what counts as empty is the force's running median
+        settled = _running_median(force[first:i_end], cfg.ring_samples) < cfg.empty_force_n
+        i = _first_run(settled, hold_n)
+        if i is None:
+            return None
+        # the drop itself: the first sample below empty in the median's half-window
+        back = max(0, i - cfg.ring_samples // 2)
+        below = np.flatnonzero(force[first + back : first + i + 1] < cfg.empty_force_n)
+        return int(t[first + back + (int(below[0]) if len(below) else i - back)])
     if ir is None or tactile is None:
         return None
     before = ir[max(0, i_start - hold_n) : i_start + 1]
@@ -200,6 +208,16 @@ def _failure(t, force, span_start, span_end, ir, tactile, cfg) -> int | None:
     )
     i = _first_run(gone, hold_n)
     return None if i is None else int(t[i_start + i])
+
+
+def _running_median(x: np.ndarray, n: int) -> np.ndarray:
+    """Centred running median over `n` samples (odd), the ends over what there is."""
+    n |= 1
+    if n <= 1 or len(x) < n:
+        return x
+    half = n // 2
+    padded = np.concatenate([np.full(half, x[0]), x, np.full(half, x[-1])])
+    return np.median(np.lib.stride_tricks.sliding_window_view(padded, n), axis=1)
 
 
 def _first_run(mask: np.ndarray, n: int) -> int | None:
@@ -243,9 +261,6 @@ def _slips(t, force, ir, tactile, span_start, end_ns, cfg) -> list[tuple[int, in
         level = np.maximum(x - floor, floor)
         with np.errstate(invalid="ignore"):
             moving |= _slope(x, window, rate) / level < -threshold
-    with np.errstate(invalid="ignore"):
-        rising = _slope(force, cfg.force_slope_samples | 1, rate) >= cfg.force_rise_limit_n_s
-    moving &= ~rising
     moving &= force >= cfg.slip_min_force_n
     moving &= (t >= span_start) & (t < end_ns)
     runs = _runs(moving)
@@ -265,6 +280,8 @@ def _slips(t, force, ir, tactile, span_start, end_ns, cfg) -> list[tuple[int, in
         if drop < cfg.min_drop_counts:
             continue
         start = int(t[_onset(signals, a, window, cfg.onset_margin_counts)])
+        if out:  # the onset search never reaches back into the slip before
+            start = max(start, out[-1][1])
         stop = int(t[b]) if b < len(t) else int(t[-1]) + 1
         stop = min(stop, end_ns)
         if stop > start:

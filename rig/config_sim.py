@@ -89,17 +89,17 @@ class GraspConfig(_Section):
     creep_ratio_per_decade: float = Field(0.07, gt=0)
     # knobby texture: knob spacing (mm) and the friction ripple it gives (fraction)
     knob_spacing_mm: Range = (1.8, 3.0)
-    knob_ripple: Range = (0.06, 0.16)
+    knob_ripple: Range = (0.03, 0.08)
     # the fingers converge towards their tips: the grip rises by up to this fraction as
     # the fruit slides out, before it falls off past the tips (estimate from the
     # fingers' curvature and a fruit's shape), so a slip can arrest
-    wedge_gain: Range = (0.1, 0.7)
+    wedge_gain: Range = (0.0, 0.3)
     # wet and dry patches, rows of knobs: the static friction varies along the finger
     # by this fraction, over this wavelength (estimate)
     friction_patchiness: Range = (0.1, 0.3)
     patch_length_mm: Range = (2.5, 6.0)
     # the viscous part of silicone friction (N·s/mm): a slip creeps rather than jumps
-    sliding_damping_n_s_per_mm: float = Field(0.04, ge=0)
+    sliding_damping_n_s_per_mm: float = Field(0.012, ge=0)
     # the operator's seat: along the finger (+ towards the tips) and the calyx angle
     # off the string's line (estimate: the stand's mount places the fruit to within a
     # millimetre; the calyx by eye, tens of degrees)

@@ -97,7 +97,7 @@ def _grasped(config, tomato, mount="fixed", seed=1):
 
 def test_the_pads_creep_before_the_skin_slides_and_slips_arrest_as_well_as_fail():
     config = _config()
-    tomatoes = draw_specimens(np.random.default_rng(21), config.sim, 8)
+    tomatoes = draw_specimens(np.random.default_rng(22), config.sim, 12)
     arrested = failed = crept = 0
     for tomato in tomatoes:
         world = _grasped(config, tomato)
@@ -114,8 +114,9 @@ def test_the_pads_creep_before_the_skin_slides_and_slips_arrest_as_well_as_fail(
         pairs = list(zip(states, states[1:], strict=False))
         arrested += any(a == "slip" and b == "no_slip" for a, b in pairs)
         failed += "failed_grasp" in states
-    assert crept >= 4
-    assert arrested >= 1 and failed >= 1
+    assert crept >= 6
+    # most slips on the fixed point run to failure; some arrest on a grippier patch
+    assert arrested >= 1 and failed >= 6
 
 
 def test_a_misaligned_calyx_turns_the_fruit_in_the_grasp_without_a_slip():
@@ -140,7 +141,9 @@ def test_a_plant_gives_way_at_its_abscission_joint_and_its_truss_swings():
     )
     world = _grasped(config, tomato, mount="plant")
     world.start_motion(_pull(world))
-    trace = _run(world, 5.0, lambda w: (w.grasp.state, w.grasp.tension_n, w.grasp.truss.position[0]))
+    trace = _run(
+        world, 5.0, lambda w: (w.grasp.state, w.grasp.tension_n, w.grasp.truss.position[0])
+    )
     states = [s for s, _, _ in trace]
     assert "successful_pick" in states
     broke = states.index("successful_pick")
