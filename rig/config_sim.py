@@ -182,9 +182,6 @@ class FingerConfig(_Section):
     """The compliant pneumatic fingers the IMUs sit on (per rig, part to part)."""
 
     bending_n_per_rad: Range = (32.0, 48.0)  # at the fingertip: the first sim's 40 N/rad
-    # the fruit pulls along the finger; it bends it only through the contact's offset
-    # from the finger's neutral axis (silicone plus half the finger; estimate)
-    load_offset_mm: Range = (4.0, 8.0)
     natural_hz: Range = (14.0, 24.0)  # estimate: soft finger with its silicone
     damping_ratio: Range = (0.06, 0.15)
     imu_radius_mm: float = Field(25.0, gt=0, description="IMU from the finger's hinge")

@@ -12,9 +12,15 @@ from rig.commands.run import prepare_run
 from rig.config import load_rig
 
 
-def record_session(out: Path, protocol: str, n: int, seed: int):
-    """Run `n` trials of `protocol` on the built-in simulated rig; return the prepared run."""
+def record_session(out: Path, protocol: str, n: int, seed: int, profile: str | None = None):
+    """Run `n` trials of `protocol` on the built-in simulated rig; return the prepared run.
+
+    `profile`: the `[sim] profile` to use instead of the rig file's (the realistic world);
+    `"ideal"` for tests that need the first world's exact figures."""
     config, source = load_rig(None)
+    if profile is not None:
+        sim = config.sim.model_copy(update={"profile": profile})
+        config = config.model_copy(update={"sim": sim})
     prepared = prepare_run(config, source, "", protocol, n, seed, out)
     prepared.rig.connect()
     try:

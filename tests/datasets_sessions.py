@@ -1,5 +1,9 @@
 """Small simulated sessions for the label and dataset tests, recorded once per test run.
 
+They run the ideal simulated world: these tests check the labeller's and the dataset
+builder's exact figures (events to the sample, a pixel count that falls to zero); the
+realistic world's are in tests/rig/test_realistic_world.py and docs/simulation.md.
+
 The originals stay untouched (labelled automatically once); a test that changes files
 works on a copy from `copy_session`.
 """
@@ -20,7 +24,7 @@ def session(base: Path, protocol: str) -> Path:
     key = (str(base), protocol)
     if key not in _recorded:
         out = Path(base) / f"datasets-{protocol}"
-        prepared = record_session(out, protocol, N_TRIALS, SEED)
+        prepared = record_session(out, protocol, N_TRIALS, SEED, profile="ideal")
         path = Path(prepared.session.path)
         label_session(path)
         _recorded[key] = path

@@ -114,39 +114,52 @@ def test_pick_sessions_end_mostly_in_successful_picks(pick_session):
 
 
 def test_slip_precedes_failure_and_arises_when_tension_exceeds_capacity(slip_session):
-    """Failure is physics: the fruit slid first, and tension reached the grip's capacity."""
+    """Failure is physics: the fruit slid first, and tension reached the grip's capacity.
+
+    The realistic grip's static limit varies along the finger (patchy friction), grows
+    towards the tips (the converging fingers) and with the session's supply pressure, so
+    the capacity is a band around 2·μs·grip."""
+    supply = slip_session.rig.config.sim.grasp.supply_variation
     for f in slip_session.session.trial_files():
         trial = open_trial(f)
         meta = trial.metadata["trial"]
         capacity = (
             2 * float(meta["specimen.static_friction"]) * float(meta["specimen.grip_force_n"])
         )
+        patchy = float(meta["specimen.friction_patchiness"])
+        wedge = float(meta["specimen.wedge_gain"])
+        low = 0.85 * capacity * (1 - patchy) * (1 - supply)
+        high = 1.05 * capacity * (1 + patchy) * (1 + wedge) * (1 + supply)
         truth = [m.data for m in trial.messages("/sim/truth")]
         states = [t["state"] for t in truth]
         if "failed_grasp" not in states:
             continue
         first_slip = states.index("slip")
         assert first_slip < states.index("failed_grasp")
-        assert truth[first_slip]["tension_n"] >= 0.9 * capacity
-        assert max(t["tension_n"] for t in truth[:first_slip]) <= capacity * 1.01
+        assert truth[first_slip]["tension_n"] >= low
+        assert max(t["tension_n"] for t in truth[:first_slip]) <= high
 
 
 def test_failure_empties_the_sensors_and_the_camera(slip_session):
+    """After a failure IR, tactile and the camera's red pixels fall far below their seated
+    levels (not to zero: ambient IR, and red-brown clutter in the lab behind)."""
     for f in slip_session.session.trial_files():
         trial = open_trial(f)
         truth = [(m.log_time_ns, m.data["state"]) for m in trial.messages("/sim/truth")]
         failed_at = next((t for t, s in truth if s == "failed_grasp"), None)
         if failed_at is None:
             continue
+        events = {m.data["kind"]: m.log_time_ns for m in trial.messages("/events")}
         board = [(m.log_time_ns, m.data) for m in trial.messages("/board")]
-        before = [b for t, b in board if failed_at - 0.5e9 < t < failed_at - 0.3e9]
+        pull = events["pull_started"]
+        seated = [b for t, b in board if pull - 0.2e9 < t < pull]
         after = [b for t, b in board if t > failed_at + 0.3e9]
         for key in ("ir", "tactile"):
-            assert np.mean([b[key] for b in after]) < 0.3 * np.mean([b[key] for b in before])
+            assert np.mean([b[key] for b in after]) < 0.3 * np.mean([b[key] for b in seated])
         frames = [(m.log_time_ns, m.data) for m in trial.messages("/camera/image")]
-        late = next(d for t, d in frames if t > failed_at + 0.1e9)
-        early = frames[0][1]
-        assert _red_pixels(late) < 0.01 * _red_pixels(early)
+        late = next(d for t, d in frames if t > failed_at + 0.2e9)
+        held = next(d for t, d in frames if t > pull - 0.1e9)
+        assert _red_pixels(late) < 0.2 * _red_pixels(held)
         return
     pytest.fail("no trial failed")
 

@@ -245,3 +245,26 @@ def test_the_camera_sees_the_fruit_and_every_frame_differs():
         hsv, (170, 100, 50), (180, 255, 255)
     )
     assert 0.02 < np.count_nonzero(red) / red.size < 0.6
+
+
+def test_the_labeller_agrees_with_the_truth_on_a_realistic_mixed_session(tmp_path):
+    """A short session holding both endings (`mount = "mixed"`), labelled and scored."""
+    from importlib import resources
+
+    from datasets.labelling import label_session
+    from datasets.score import SessionScore
+    from rig.commands.run import prepare_run
+
+    text = resources.files("rig").joinpath("rigs/sim-mixed.toml").read_text()
+    text += "\n[pull]\ndx_mm = -120.0\n"
+    config = parse_rig(text, "mixed test rig")
+    prepared = prepare_run(config, "mixed test rig", text, "pick", 4, 31, tmp_path)
+    prepared.rig.connect()
+    try:
+        prepared.runner.run()
+    finally:
+        prepared.rig.close()
+    scores = SessionScore([r.score for r in label_session(prepared.session.path, score=True)])
+    assert {s.true_outcome for s in scores.trials} == {"failed_grasp", "successful_pick"}
+    assert scores.outcome_mismatches == 0
+    assert scores.agreement >= 0.95

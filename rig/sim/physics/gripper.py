@@ -43,8 +43,6 @@ class Gripper:
         self.bending_share = [u(f.bending_gravity_share) for _ in range(2)]
         self.vertical_bend = [u(f.vertical_bending_n_per_rad) for _ in range(2)]
         self.droop = [0.0, 0.0]  # vertical bending under the fruit's weight (rad)
-        # the axial load bends a finger through the contact's offset from its axis
-        self.lever = [u(f.load_offset_mm) / f.finger_length_mm for _ in range(2)]
         self.wobble_lever_m = u(a.wobble_lever_mm) / 1000.0
         self.transmission_rad = math.radians(u(a.transmission_error_arcmin) / 60.0)
         self.wobble_dirs = [parts.normal(0, 1, 3) for _ in range(a.harmonics)]
@@ -76,6 +74,7 @@ class Gripper:
         self.vibration = [0.0, 0.0, 0.0]  # m/s², added to the gripper's rigid motion
         self.t_s = 0.0
         self._odd = False
+        self._settled = False
         # the largest squared body acceleration (x, z) since a part last looked (m²/s⁴)
         self.peak_knock = 0.0
 
@@ -136,6 +135,8 @@ class Gripper:
         half = 0.5 * carried_n
         for i in (0, 1):
             tug = self.tug_n[i] * math.sin(x_mm / 40.0 + self.tug_phase[i])
+            if not self._settled:  # the world starts with the fingers at rest on the tug
+                theta[i] = tug / self.bend[i]
             w = self.wn[i]
             acc = (
                 w * w * ((half + tug) / self.bend[i] - theta[i])
@@ -144,6 +145,7 @@ class Gripper:
             theta_rate[i] += acc * dt
             theta[i] += theta_rate[i] * dt
             self.theta_accel[i] = acc
+        self._settled = True
 
         # the fruit's weight and the string's vertical pull, shared by the two fingers,
         # bend them down a little; the fingers settle on it over their own period

@@ -17,6 +17,7 @@ Source = Callable[[int], RawCounts]
 # the lab rig's bridge ADC scale (rigs/lab.toml: loadcell.newtons_per_count)
 NEWTONS_PER_COUNT = 0.0000119
 LOADCELL_NOISE_COUNTS = 40.0
+SETTLE_NS = 2_000_000_000
 
 
 class WorldSource:
@@ -41,6 +42,8 @@ class WorldSource:
         specimen = draw_specimens(np.random.default_rng([seed, 3]), config.sim, 1)[0]
         self.world.seat(specimen, on_magnet=False, trial_index=0)
         self.world.valve_on = True
+        # the operator closed the gripper on the tomato a while ago: it hangs still
+        self.world.advance_to(SETTLE_NS)
         self.loadcell = loadcell
         self._loadcell_rng = np.random.default_rng([seed, 11])
 
