@@ -243,6 +243,10 @@ class FsrConfig(_Section):
     tension_preload_n: Range = (0.03, 0.12)
     pin_friction_n: Range = (0.03, 0.12)
     pin_release_m_s2: float = Field(4.0, gt=0)
+    # what loads the tension sensor besides the fruit: the inertia of the gripper in
+    # front of it (fingers, body, valve; kg) and the cables' tug (N), both estimates
+    front_mass_kg: float = Field(0.25, gt=0)
+    cable_tug_n: Range = (0.02, 0.08)
     # the tactile FSR under the finger's silicone: its place along the finger from the
     # nominal contact (mm), the silicone's spread (mm) and relaxation (s)
     tactile_position_mm: Range = (-1.0, 2.5)

@@ -16,9 +16,6 @@ from rig.sim.twins.fsr import Fsr, Lag, PinDeadband
 from rig.sim.twins.imu import ImuParts, ImuSampler
 from rig.sim.twins.ir import IrSensor
 
-# the mass of the gripper in front of the tension sensor (fingers, body, valve): its
-# inertia loads the sensor as the arm accelerates (estimate from the paper's gripper)
-FRONT_MASS_KG = 0.25
 ADC_BLOCK = 256
 
 
@@ -56,7 +53,8 @@ class RealisticBoardSignals:
         self.tactile_at_mm = u(f.tactile_position_mm)
         self.spread_mm = u(f.silicone_spread_mm)
         self.silicone = Lag(u(f.silicone_lag_s))
-        self.cable_n = u((0.02, 0.08))
+        self.front_mass_kg = f.front_mass_kg
+        self.cable_n = u(f.cable_tug_n)
         self.cable_phase = u((0.0, 2 * math.pi))
         self.repeatability = f.repeatability
         self.adc_noise = f.adc_noise_counts
@@ -92,7 +90,7 @@ class RealisticBoardSignals:
 
         # tension: what the fingers carry, the front mass's inertia, the cable's tug
         carried = g.friction_n if g is not None else 0.0
-        inertia = -FRONT_MASS_KG * (w.accel[0] / 1000.0 + w.hand.vibration[0])
+        inertia = -self.front_mass_kg * (w.accel[0] / 1000.0 + w.hand.vibration[0])
         cable = self.cable_n * math.sin(pos[0] / 60.0 + self.cable_phase)
         axial = carried + inertia + cable
         if w.hand.peak_knock > self.pin_release_sq:  # a knock since the last sample
