@@ -397,6 +397,8 @@ def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
         lab = labeller
         sep = lab["separation_median_s"]
         fail = lab["failure_median_s"]
+        times_ok = all(v is None or v <= 0.02 for v in (sep, fail))
+        slips_ok = lab["slips_found"] >= 0.95 * lab["slips_required"]
         parts += [
             "",
             "## The automatic labeller on the realistic world",
@@ -408,9 +410,10 @@ def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
             f"(target ≥ 98 %: {'reached' if lab['agreement'] >= 0.98 else 'not reached'})",
             f"- separation time error, median: {'–' if sep is None else f'{1000 * sep:.1f} ms'}; "
             f"failure time error, median: {'–' if fail is None else f'{1000 * fail:.1f} ms'} "
-            "(target ≤ 20 ms)",
+            f"(target ≤ 20 ms: {'reached' if times_ok else 'not reached'})",
             f"- slips longer than 100 ms found: {lab['slips_found']} of {lab['slips_required']} "
-            f"(target ≥ 95 %); outcomes wrong: {lab['outcomes_wrong']}",
+            f"(target ≥ 95 %: {'reached' if slips_ok else 'not reached'}); outcomes wrong: "
+            f"{lab['outcomes_wrong']}",
         ]
     kept = doc.read_text() if doc.exists() else ""
     model = kept[kept.index(MARKER) :] if MARKER in kept else MARKER + "\n"
