@@ -185,20 +185,40 @@ def build(splits, out: Path, log: Path) -> Path:
 
 
 def analyze(data: Path, out: Path, args, log: Path) -> None:
-    # the paper's ablation table is on validation, RF and LSTM; the test split's ablation
-    # (reported after tuning) and the combinations take the forest only unless asked
-    for split in ("val", "test"):
-        both = args.lstm and (split == "val" or args.lstm_test)
-        models = ["--model", "both" if both else "rf"]
-        folder = out / f"ablation-{split}"
-        if not (folder / "results.json").exists():
-            cmd = [*RIG, "analyze", "ablation", "--dataset", data, "--split", split, *models]
-            run([*cmd, "--out", folder, "--overwrite"], log)
-    folder = out / "combos"
-    if not (folder / "results.json").exists() and not args.skip_combos:
-        combos_models = ["--model", "both"] if args.lstm_combos else ["--model", "rf"]
-        cmd = [*RIG, "analyze", "combos", "--dataset", data, *combos_models]
+    """The forest first (val and test ablation, the combinations), then the LSTM."""
+    steps = [("ablation-val", "ablation", "val", "rf"), ("ablation-test", "ablation", "test", "rf")]
+    if not args.skip_combos:
+        steps.append(("combos", "combos", None, "both" if args.lstm_combos else "rf"))
+    if args.lstm:
+        steps.append(("ablation-val-lstm", "ablation", "val", "lstm"))
+        if args.lstm_test:
+            steps.append(("ablation-test-lstm", "ablation", "test", "lstm"))
+    for folder_name, action, split, model in steps:
+        folder = out / folder_name
+        if (folder / "results.json").exists():
+            continue
+        cmd = [*RIG, "analyze", action, "--dataset", data, "--model", model]
+        if split is not None:
+            cmd += ["--split", split]
+        if model != "rf" and args.lstm_subsample > 1:
+            cmd += ["--lstm-subsample", args.lstm_subsample]
         run([*cmd, "--out", folder, "--overwrite"], log)
+
+
+def _merged(out: Path, split: str) -> dict | None:
+    """The forest's ablation of `split` with the LSTM's results added where run."""
+    path = out / f"ablation-{split}" / "results.json"
+    if not path.exists():
+        return None
+    result = json.loads(path.read_text())
+    lstm = out / f"ablation-{split}-lstm" / "results.json"
+    if lstm.exists():
+        other = json.loads(lstm.read_text())
+        result["models"] = [*result["models"], "lstm"]
+        result["lstm_configs"] = other.get("configs")
+        for sensor, models in other["results"].items():
+            result["results"].setdefault(sensor, {}).update(models)
+    return result
 
 
 # --- the report ----------------------------------------------------------------------
@@ -338,9 +358,8 @@ def _split_line(result: dict, split: str) -> str:
 
 
 def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
-    val = json.loads((out / "ablation-val" / "results.json").read_text())
-    test_path = out / "ablation-test" / "results.json"
-    test = json.loads(test_path.read_text()) if test_path.exists() else None
+    val = _merged(out, "val")
+    test = _merged(out, "test")
     combos_path = out / "combos" / "results.json"
     combos = json.loads(combos_path.read_text()) if combos_path.exists() else None
     meta = json.loads((out / "study.json").read_text())
@@ -438,6 +457,9 @@ def main(argv=None) -> int:
     p.add_argument("--no-lstm", dest="lstm", action="store_false", help="ablation RF only")
     p.add_argument("--lstm-combos", action="store_true", help="combos with the LSTM too")
     p.add_argument("--lstm-test", action="store_true", help="test-split ablation with the LSTM")
+    p.add_argument(
+        "--lstm-subsample", type=int, default=1, help="rig analyze --lstm-subsample (default 1)"
+    )
     p.add_argument("--skip-combos", action="store_true")
     p.add_argument("--report-only", action="store_true")
     args = p.parse_args(argv)
