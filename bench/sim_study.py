@@ -384,6 +384,11 @@ def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
         "- the pipeline: `rig label` → `rig dataset build --train … --val … --test … --plant …` "
         "→ `rig analyze ablation --split val|test` → `rig analyze combos`",
         "",
+    ]
+    notes = out / "notes.md"
+    if notes.exists():
+        parts += ["### Notes on this run", "", notes.read_text().strip(), ""]
+    parts += [
         "## Single-sensor ablation (the paper's table 3)",
         "",
         val_text,

@@ -20,7 +20,10 @@ every threshold is a field of `AutoLabelConfig` (CLI flags or a TOML/JSON file):
    empty within that median's half-window. A drop that follows a release within
    `release_window_s` is the separation, not a failure. Where the load cell never
    carried, a fallback: IR below `ir_empty_fraction` (0.1) of its level before the pull
-   and tactile below `tactile_empty_counts` (20) for `empty_hold_s`.
+   and tactile below `tactile_empty_counts` (20) for `empty_hold_s`. With no
+   `release_fired` at all (a plant: the pedicel breaks, nobody releases) a drop after
+   which the tactile FSR (or, if it had faded, the IR) keeps `held_fraction` (0.6) of
+   its level over `held_window_s` (0.2 s) is a separation: the fruit stayed.
 4. **Slip** (the fruit's skin sliding on the pads; the simulator's truth calls it slip
    above 0.5 mm/s): the fruit moves away from the palm, so the IR reflectance falls,
    and falls fast *for its level* (the IR falls about as 1/d² with the fruit's
@@ -67,6 +70,8 @@ class AutoLabelConfig:
     empty_force_n: float = 0.25
     empty_hold_s: float = 0.2
     ring_samples: int = 15
+    held_fraction: float = 0.6
+    held_window_s: float = 0.2
     ir_empty_fraction: float = 0.1
     tactile_empty_counts: float = 20.0
     slope_samples: int = 15
@@ -140,6 +145,12 @@ def propose(
     separation = _separation(trial, force, span_start, span_end, failure, cfg)
     if separation is not None and failure is not None:
         failure = None  # the drop after the release was the separation
+    elif (
+        failure is not None
+        and not trial.event_times("release_fired")
+        and _still_held(t, failure, ir, tactile, cfg)
+    ):
+        separation, failure = failure, None  # a plant let go: the fruit stayed
     end = separation if separation is not None else failure
     slips = _slips(t, force, ir, tactile, span_start, end if end is not None else span_end, cfg)
     return TrialLabels(
@@ -154,6 +165,28 @@ def propose(
         method={"name": METHOD, "params": cfg.as_dict()},
         trial_start_ns=trial.start_ns,
     )
+
+
+def _still_held(t, drop_ns: int, ir, tactile, cfg) -> bool:
+    """Whether the fruit stayed in the fingers when the load cell fell to empty.
+
+    With no release on `/events` (a plant, whose pedicel broke) a drop is a separation
+    if the tactile FSR (or, when it had already faded, the IR) keeps at least
+    `held_fraction` of its level in the `held_window_s` before the drop over the same
+    time after it; a fruit that left the fingers takes both with it."""
+    if ir is None or tactile is None:
+        return False
+    i = int(np.searchsorted(t, drop_ns, side="left"))
+    n = max(1, int(round(cfg.held_window_s * _rate(t))))
+    if i < n or i + 2 * n > len(t):
+        return False
+    before = slice(i - n, i)
+    after = slice(i + n, i + 2 * n)  # past the drop's own ringing
+    for x, floor in ((tactile, cfg.tactile_empty_counts), (ir, cfg.ir_floor_counts)):
+        level = float(np.median(x[before]))
+        if level > 2 * floor:
+            return float(np.median(x[after])) >= cfg.held_fraction * level
+    return False
 
 
 def _first(times: list[int], default: int) -> int:

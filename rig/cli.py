@@ -145,6 +145,8 @@ LABEL_THRESHOLDS = (
     ("empty_force_n", float, "failure: force below which the fingers carry nothing (0.25 N)"),
     ("empty_hold_s", float, "failure: how long it must stay empty (0.2 s)"),
     ("ring_samples", int, "failure: the force's running median over this many (15)"),
+    ("held_fraction", float, "separation without a release: tactile/IR kept (0.6)"),
+    ("held_window_s", float, "separation without a release: window either side (0.2 s)"),
     ("ir_empty_fraction", float, "failure fallback: IR below this of its level (0.1)"),
     ("tactile_empty_counts", float, "failure fallback: tactile below this (20 counts)"),
     ("slope_samples", int, "slip: samples in the centred slope window (15)"),
