@@ -110,5 +110,14 @@ def parse_record(text: str, where: Path | str) -> SessionRecord:
 
 
 def _from_unversioned(data: dict[str, Any]) -> dict[str, Any]:
-    """A record from before schema versions: the same fields, without the version."""
-    return {"schema_version": SCHEMA_VERSION, **data}
+    """A record from before schema versions: the same fields, without the version.
+
+    Those sessions ran the first simulated world, before the realistic one became the
+    default: a simulated rig without a `[sim] profile` is given `ideal`, so that it
+    resumes with the specimens and signals it was recorded with.
+    """
+    data = {"schema_version": SCHEMA_VERSION, **data}
+    rig = data.get("rig")
+    if isinstance(rig, dict) and isinstance(rig.get("sim"), dict):
+        data["rig"] = {**rig, "sim": {"profile": "ideal", **rig["sim"]}}
+    return data

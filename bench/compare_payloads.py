@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/compare_payloads.py --before 84a178f            # against this tree
     .venv/bin/python bench/compare_payloads.py --before A --after B --protocol slip pick
+    .venv/bin/python bench/compare_payloads.py --before 84a178f --after-profile ideal
 
 Each side runs `rig run --protocol P --n N --seed S --headless` on the built-in simulated
 rig (or `--rig FILE`) from its own checkout (a temporary `git worktree` for a commit, or
@@ -47,6 +48,14 @@ def _checkout(rev: str, parent: Path) -> Path:
         ["git", "-C", str(REPO), "worktree", "add", "--detach", "-q", str(path), rev], check=True
     )
     return path
+
+
+def _profile_rig(tree: Path, profile: str, parent: Path) -> str:
+    """The built-in simulated rig of `tree` with `[sim] profile` set: a rig file's path."""
+    text = (tree / "rig" / "rigs" / "sim.toml").read_text() + f'\n[sim]\nprofile = "{profile}"\n'
+    path = parent / f"sim-{profile}.toml"
+    path.write_text(text)
+    return str(path)
 
 
 def _record(tree: Path, out: Path, protocol: str, n: int, seed: int, rig: str | None) -> Path:
@@ -111,6 +120,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--n", type=int, default=3, help="trials per protocol (3)")
     p.add_argument("--seed", type=int, default=7, help="session seed (7)")
     p.add_argument("--rig", help="rig file for both sides (default: the built-in simulated rig)")
+    p.add_argument(
+        "--after-profile",
+        help="record the after side with this [sim] profile of its built-in rig (e.g. ideal: "
+        "the first world, for a before-commit that has no profiles)",
+    )
     args = p.parse_args(argv)
     differ = 0
     with tempfile.TemporaryDirectory(prefix="compare-payloads-") as tmp:
@@ -125,7 +139,10 @@ def main(argv: list[str] | None = None) -> int:
                 for side, tree in trees.items():
                     out = tmp_path / f"{side}-{protocol}"
                     out.mkdir()
-                    sessions[side] = _record(tree, out, protocol, args.n, args.seed, args.rig)
+                    rig = args.rig
+                    if side == "after" and args.after_profile:
+                        rig = _profile_rig(tree, args.after_profile, tmp_path)
+                    sessions[side] = _record(tree, out, protocol, args.n, args.seed, rig)
                 print(f"{protocol}, seed {args.seed}: {args.before} vs {args.after}")
                 for k in range(1, args.n + 1):
                     name = f"trial-{k:04d}.mcap"

@@ -9,11 +9,23 @@ from pathlib import Path
 import pytest
 
 from protocols import SessionRun, start_session
+from rig.config import RigFile, read_rig
 
 
-def record_session(out: Path, protocol: str, n: int, seed: int) -> SessionRun:
-    """Run `n` trials of `protocol` on the built-in simulated rig; return the finished run."""
-    run = start_session(protocol, n, seed=seed, out=out)
+def record_session(
+    out: Path, protocol: str, n: int, seed: int, profile: str | None = None
+) -> SessionRun:
+    """Run `n` trials of `protocol` on the built-in simulated rig; return the finished run.
+
+    `profile`: the `[sim] profile` to use instead of the rig file's (the realistic world);
+    `"ideal"` for tests that need the first world's exact figures.
+    """
+    rig = read_rig(None)
+    if profile is not None:
+        config = rig.config
+        sim = config.sim.model_copy(update={"profile": profile})
+        rig = RigFile(config.model_copy(update={"sim": sim}), rig.source, rig.text)
+    run = start_session(protocol, n, rig=rig, seed=seed, out=out)
     run.run()
     return run
 
