@@ -1,4 +1,9 @@
-"""Read a trial back: metadata, decoded messages per topic, and per-topic statistics."""
+"""Read a trial back: metadata, decoded messages per topic, and per-topic statistics.
+
+Every read checks MCAP's chunk CRCs, and a file that cannot be read raises a
+RecordingError naming it (never a library's own exception); whether a file's bytes are
+the ones the journal recorded is `acquisition.integrity`'s question.
+"""
 
 import json
 from collections.abc import Iterator
@@ -27,15 +32,15 @@ class TrialFile:
         self.path = Path(path)
         try:
             with open(self.path, "rb") as f:
-                reader = make_reader(f)
+                reader = make_reader(f, validate_crcs=True)
                 self.summary = reader.get_summary()
                 self.metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        except Exception as e:
-            raise RecordingError(
-                f"{self.path} cannot be read ({e}); if it is a .partial, run `rig recover`"
-            ) from e
+        except OSError as e:
+            raise RecordingError(f"{self.path} cannot be opened ({e.strerror or e})") from e
+        except Exception as e:  # noqa: BLE001 - a damaged file makes the library raise anything
+            raise _unreadable(self.path, e) from e
         if self.summary is None:
-            raise RecordingError(f"{self.path} has no summary: it was not finished")
+            raise _unreadable(self.path, None)
 
     @property
     def topics(self) -> dict[str, int]:
@@ -57,14 +62,21 @@ class TrialFile:
         return {}
 
     def messages(self, *topics: str) -> Iterator[Message]:
-        """Decoded messages in log-time order."""
+        """Decoded messages in log-time order; RecordingError where the file is damaged."""
         with open(self.path, "rb") as f:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            for schema, channel, message in reader.iter_messages(topics=list(topics) or None):
-                if schema is not None and schema.name == IMAGE_SCHEMA:
-                    decoded = _decode_image(schema, message.data)
-                else:
-                    decoded = json.loads(message.data)
+            reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+            messages = reader.iter_messages(topics=list(topics) or None)
+            while True:
+                try:
+                    schema, channel, message = next(messages)
+                    if schema is not None and schema.name == IMAGE_SCHEMA:
+                        decoded = _decode_image(schema, message.data)
+                    else:
+                        decoded = json.loads(message.data)
+                except StopIteration:
+                    return
+                except Exception as e:  # noqa: BLE001 - named, with the file, never passed over
+                    raise _unreadable(self.path, e) from e
                 yield Message(channel.topic, message.log_time, message.publish_time, decoded)
 
 
@@ -85,8 +97,26 @@ def open_trial(path: Path) -> TrialFile:
 def topic_timing(path: Path) -> dict[str, tuple[int, int]]:
     """First and last log time per topic, without decoding any payload."""
     out: dict[str, tuple[int, int]] = {}
-    with open(path, "rb") as f:
-        for _schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
-            first, last = out.get(channel.topic, (message.log_time, message.log_time))
-            out[channel.topic] = (min(first, message.log_time), max(last, message.log_time))
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f, validate_crcs=True)
+            for _schema, channel, message in reader.iter_messages(log_time_order=False):
+                first, last = out.get(channel.topic, (message.log_time, message.log_time))
+                out[channel.topic] = (min(first, message.log_time), max(last, message.log_time))
+    except OSError as e:
+        raise RecordingError(f"{path} cannot be opened ({e.strerror or e})") from e
+    except Exception as e:  # noqa: BLE001 - a damaged file makes the library raise anything
+        raise _unreadable(Path(path), e) from e
     return out
+
+
+def _unreadable(path: Path, error: BaseException | None) -> RecordingError:
+    """The error for a file that cannot be read, with what to do about it."""
+    if path.name.endswith(".partial"):
+        what = "it was never finished (a crash): run `rig recover` to rebuild a readable copy"
+    elif error is None:
+        what = "it has no summary: it was not finished"
+    else:
+        text = str(error).strip().splitlines()
+        what = f"it is damaged ({type(error).__name__}{': ' + text[0] if text else ''})"
+    return RecordingError(f"{path} cannot be read: {what}")

@@ -224,7 +224,14 @@ class TrialRecorder:
 
     def _run(self) -> None:
         try:
-            writer = Writer(self._file, chunk_size=self._chunk_size, compression=self._compression)
+            # data CRCs too: then a reader can check every byte of the data section, the
+            # message indexes between the chunks included, not only the chunks themselves
+            writer = Writer(
+                self._file,
+                chunk_size=self._chunk_size,
+                compression=self._compression,
+                enable_data_crcs=True,
+            )
             writer.start(profile="", library=LIBRARY)
             for q in self._queues.values():
                 s = q.spec

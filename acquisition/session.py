@@ -18,6 +18,7 @@ from pathlib import Path
 from acquisition.journal import Journal
 from acquisition.record import SessionRecord, parse_record
 from rig.errors import ConfigError, RecordingError
+from rig.folders import check_writable
 
 SESSION_FILE = "session.json"
 # trial-0003.mcap, trial-0003.r2.mcap, trial-0003.r2.mcap.partial, trial-0003.recovered.mcap
@@ -122,8 +123,8 @@ class Session:
             os.close(fd)
 
 
-def create_session(parent: Path, record: SessionRecord) -> Session:
-    """Make a new session folder under `parent` and write its start record."""
+def check_sessions_folder(parent: Path) -> Path:
+    """Refuse a folder that cannot hold new session folders, before anything is made."""
     parent = Path(parent)
     if (parent / SESSION_FILE).exists():
         raise ConfigError(
@@ -132,6 +133,12 @@ def create_session(parent: Path, record: SessionRecord) -> Session:
         )
     if parent.exists() and not parent.is_dir():
         raise ConfigError(f"{parent} is a file, not a folder for sessions")
+    return check_writable(parent, "the folder for sessions")
+
+
+def create_session(parent: Path, record: SessionRecord) -> Session:
+    """Make a new session folder under `parent` and write its start record."""
+    parent = check_sessions_folder(parent)
     parent.mkdir(parents=True, exist_ok=True)
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     for n in range(1, 1000):

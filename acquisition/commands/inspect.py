@@ -19,64 +19,103 @@ def _inspect_command(args: argparse.Namespace, console: Console) -> int:
 
 
 def inspect_session(path: Path, console: Console) -> int:
-    from acquisition import open_session, open_trial
+    """Print every trial's files and states; 0 when every trial has a good attempt, else 1."""
+    from acquisition import open_session
+    from acquisition.integrity import check_session
 
     session = open_session(path)
     record = session.record
     console.print(
-        f"[bold]{escape(str(session.path))}[/]  protocol {record.protocol}  seed {record.seed}"
-        f"  {record.n} trials planned  rig: {escape(record.rig_source)}"
+        f"[bold]{escape(str(session.path))}[/]  protocol {escape(record.protocol)}  seed "
+        f"{record.seed}  {record.n} trials planned  rig: {escape(record.rig_source)}",
+        soft_wrap=True,
     )
-    files = session.trial_files()
-    for file in files:
-        console.print(_trial_table(file))
-    current = {file.name for file in files}
-    for attempt in session.attempts():
-        if attempt.state != "finished" or attempt.path.name in current:
-            continue
-        newer = next(
-            a.path.name
-            for a in reversed(session.attempts(attempt.index))
-            if a.state == "finished" and a.path.name in current
-        )
-        status = open_trial(attempt.path).metadata.get("outcome", {}).get("status", "?")
+    if not session.journal.path.exists():
         console.print(
-            f"[dim]{attempt.path.name}[/]: {status}, superseded by {newer} (kept on disk)"
+            "[yellow]warning:[/] the session has no journal.jsonl: each file is checked by "
+            "its own CRCs only, not against the sha256 recorded when it was finished",
+            soft_wrap=True,
         )
-    partials = session.partials()
-    for partial in partials:
-        recovered = partial.with_name(partial.name.replace(".mcap.partial", ".recovered.mcap"))
-        state = f"recovered as {recovered.name}" if recovered.exists() else "run `rig recover`"
-        console.print(f"[yellow]{partial.name}[/]: crashed mid-trial, kept untouched; {state}")
-    missing = [i for i in range(1, record.n + 1) if not session.attempts(i)]
-    good = [f for f in files if _good(f)]
+    check = check_session(session)
+    recorded = [t for t in check.trials if t.attempts]
+    for trial in recorded:
+        for a in trial.attempts:
+            if a.state in _TABLED:
+                console.print(_trial_table(a))
+            else:
+                console.print(_attempt_line(a, session.path), soft_wrap=True)
+    good = [t.index for t in check.trials if t.good]
+    never = [t.index for t in check.trials if not t.attempts]
+    again = [t.index for t in check.trials if t.attempts and not t.good]
     console.print(
         f"{len(good)} of {record.n} trials complete and passed QA"
-        + (f"; never started: {', '.join(map(str, missing))}" if missing else "")
+        + (f"; never started: {_numbers(never)}" if never else "")
+        + (f"; to record again: {_numbers(again)}" if again else ""),
+        soft_wrap=True,
     )
-    if not files and not partials:
+    if not recorded:
         console.print("no trials recorded yet")
-    return 0
+    if check.all_good:
+        return 0
+    console.print(
+        f"`rig run --resume {escape(str(session.path))}` records "
+        f"{'it' if len(never) + len(again) == 1 else 'them'}; every file on disk is kept",
+        soft_wrap=True,
+    )
+    return EXIT_INCOMPLETE
 
 
-def _good(file: Path) -> bool:
-    from acquisition import open_trial
-
-    outcome = open_trial(file).metadata.get("outcome", {})
-    return outcome.get("status") == "complete" and outcome.get("qa") != "fail"
+EXIT_INCOMPLETE = 1
+# states whose file is shown as a table of its topics; the others get one line
+_TABLED = ("good", "aborted", "failed-qa")
 
 
-def _trial_table(file: Path) -> Table:
+def _numbers(indices: list[int]) -> str:
+    return ", ".join(map(str, indices))
+
+
+def _attempt_line(a, session_path: Path) -> str:
+    name = escape(a.path.name)
+    if a.state == "superseded":
+        status = a.check.outcome.get("status", "?")
+        return f"[dim]{name}[/]: superseded ({escape(status)}), {escape(a.superseded_by)} stands"
+    if a.state == "corrupt":
+        after = f"; superseded by {escape(a.superseded_by)}" if a.superseded_by else ""
+        how = "" if a.check.journal_sha256 else " (the journal has no sha256 for it)"
+        return (
+            f"[red]{name}[/]: corrupt, {escape(a.problem)}{how}; kept as it is, not used for "
+            f"labels or datasets{after}"
+        )
+    recovered = a.recovered
+    if a.attempt.state == "recovered":  # its partial is gone: only the copy is left
+        return f"[yellow]{name}[/]: crashed mid-trial, recovered copy " + (
+            "reads back" if recovered is None or recovered.intact else escape(recovered.problem)
+        )
+    if recovered is None:
+        state = f"run `rig recover {escape(str(session_path))}`"
+    elif recovered.intact:
+        state = f"recovered as {escape(recovered.path.name)}"
+    else:
+        state = (
+            f"its copy {escape(recovered.path.name)} {escape(recovered.problem)}: run `rig "
+            f"recover {escape(str(session_path))}` to recover it again"
+        )
+    return f"[yellow]{name}[/]: crashed mid-trial, kept untouched; {state}"
+
+
+def _trial_table(a) -> Table:
     from acquisition import open_trial
     from acquisition.reader import topic_timing
 
+    file = a.path
     trial = open_trial(file)
     outcome = trial.metadata.get("outcome", {})
     meta = trial.metadata.get("trial", {})
     timing = topic_timing(file)
     qa = outcome.get("qa", "")
     title = (
-        f"{file.name}: {outcome.get('status', '?')}, outcome {outcome.get('result', '?')}"
+        f"{file.name}: {a.state}; {outcome.get('status', '?')}, outcome "
+        f"{outcome.get('result', '?')}"
         f"{' after slip' if outcome.get('slipped') == 'true' else ''}, "
         f"{float(outcome.get('duration_s', 'nan')):.2f} s, "
         f"sequence gaps {outcome.get('sequence_gaps', '?')}"
@@ -86,10 +125,12 @@ def _trial_table(file: Path) -> Table:
         + (f", tomato {meta['specimen_id']}" if meta.get("specimen_id") else "")
         + (f", supersedes {meta['supersedes']}" if meta.get("supersedes") else "")
     )
+    if a.check is not None and not a.check.journal_sha256:
+        title += ", not in the journal: checked by its CRCs only"
     notes = outcome.get("notes", "[]")
-    table = Table(title=title, title_justify="left", caption_justify="left")
+    table = Table(title=escape(title), title_justify="left", caption_justify="left")
     if notes not in ("", "[]"):
-        table.caption = f"notes: {notes}"
+        table.caption = escape(f"notes: {notes}")
     for col in ("topic", "messages", "rate Hz", "nominal Hz", "dropped"):
         table.add_column(col, justify="left" if col == "topic" else "right")
     for topic, count in sorted(trial.topics.items()):
@@ -97,7 +138,7 @@ def _trial_table(file: Path) -> Table:
         rate = (count - 1) / ((last - first) / 1e9) if count > 1 and last > first else None
         nominal = trial.channel_metadata(topic).get("rate_hz", "")
         table.add_row(
-            topic,
+            escape(topic),
             str(count),
             f"{rate:.2f}" if rate else "-",
             nominal,
@@ -108,7 +149,11 @@ def _trial_table(file: Path) -> Table:
 
 INSPECT = Command(
     name="inspect",
-    help="rates, gaps, drops and outcomes of a session",
+    help="rates, gaps, drops, outcomes and the state of every trial file of a session",
+    description="Check every trial file of a session against the journal's sha256 and its "
+    "own CRCs, and print each trial's files with their state (good, superseded, corrupt, "
+    "crashed, aborted, failed-qa) and, for the standing ones, rates, gaps and drops per "
+    "topic. Exits 0 when every planned trial has a good attempt, 1 otherwise.",
     arguments=_arguments,
     run=_inspect_command,
 )

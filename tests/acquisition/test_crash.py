@@ -53,9 +53,10 @@ def test_kill_minus_9_mid_trial(tmp_path, capsys):
     assert kinds[:2] == ["recording_started", "gripper_closed"]
     assert count == sum(trial.topics.values())
 
-    assert main(["inspect", str(session.path)]) == 0
+    assert main(["inspect", str(session.path)]) == 1  # trials 3 to 5 have no good attempt
     out = capsys.readouterr().out
     assert "trial-0003.mcap.partial" in out and "recovered as trial-0003.recovered.mcap" in out
+    assert "2 of 5 trials complete and passed QA; never started: 4, 5; to record again: 3" in out
 
 
 def test_rig_recover_command_keeps_the_partial_and_journals_it(tmp_path, capsys):
