@@ -104,7 +104,7 @@ def build_dataset(
         check_fractions(cfg.fractions)
         session_split = {Path(p).resolve(): "" for p in sessions}
 
-    sources, excluded = _sources(session_split, log)
+    sources, excluded, found = _sources(session_split)
     if mode == "by_trial":
         split_of = by_trial(
             {s.trial_id: s.labels.outcome for s in sources}, cfg.seed, cfg.fractions
@@ -113,6 +113,10 @@ def build_dataset(
         split_of = {s.trial_id: session_split[s.session_dir.resolve()] for s in sources}
     if excluded and not skip_bad:
         raise BadInputError([f"{e['trial_name']}: {e['reason']}" for e in excluded], SKIP_HINT)
+    if mode == "by_trial":
+        _refuse_empty_splits(split_of, cfg.fractions)
+    for line in found:  # said once the inputs are known to be usable
+        log(line)
 
     tables, late = _extract_all(sources, cfg, log), []
     for s in sources:
@@ -161,6 +165,19 @@ def build_dataset(
     return manifest
 
 
+def _refuse_empty_splits(split_of: dict[str, str], fractions) -> None:
+    """A split that is asked for (a fraction above 0) must get at least one trial."""
+    counts = Counter(split_of.values())
+    empty = [s for s, f in zip(SPLITS, fractions, strict=True) if f > 0 and not counts[s]]
+    if empty:
+        shown = " ".join(f"{f:g}" for f in fractions)
+        raise DatasetError(
+            f"the {' and '.join(empty)} split would hold 0 of the {len(split_of)} usable "
+            f"trials (fractions {shown}, stratified by outcome): record more trials, or give "
+            "fractions that leave that split out (0), or split by session"
+        )
+
+
 def _check_out(out: Path, overwrite: bool) -> None:
     if out.exists() and not out.is_dir():
         raise DatasetError(f"{out} is a file, not a folder for the dataset")
@@ -168,8 +185,8 @@ def _check_out(out: Path, overwrite: bool) -> None:
         raise OutputExistsError(f"{out} is not empty; a dataset goes into a new folder")
 
 
-def _sources(session_split, log) -> tuple[list[TrialSource], list[dict]]:
-    sources, excluded, seen = [], [], {}
+def _sources(session_split) -> tuple[list[TrialSource], list[dict], list[str]]:
+    sources, excluded, seen, lines = [], [], {}, []
     for path in session_split:
         found = discover(path)
         for s in found:
@@ -180,10 +197,10 @@ def _sources(session_split, log) -> tuple[list[TrialSource], list[dict]]:
                 excluded.append(_exclusion(s, s.problem))
             else:
                 sources.append(s)
-        log(f"{path.name}: {len(found)} trials")
+        lines.append(f"{path.name}: {len(found)} trials")
     sources.sort(key=lambda s: s.trial_id)
     excluded.sort(key=lambda e: e["trial_id"])
-    return sources, excluded
+    return sources, excluded, lines
 
 
 def _exclusion(s: TrialSource, reason: str) -> dict:

@@ -1,12 +1,15 @@
 """Label a session: automatic proposals, a person's review, and scoring against truth."""
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from acquisition.integrity import FileCheck, check_trial_file, journal_hashes
+from acquisition.integrity import check_file as _check_file
 from acquisition.session import open_session
 from datasets.autolabel import AutoLabelConfig, propose
 from datasets.errors import LabelError
-from datasets.labels import REVIEWED, TrialLabels, file_sha256, now_iso, read_labels, write_labels
+from datasets.labels import REVIEWED, TrialLabels, now_iso, read_labels, write_labels
 from datasets.score import TrialScore, score_trial
 from datasets.sources import finished_trials, trial_files_by_kind
 from datasets.trialdata import TRUTH, read_trial
@@ -15,7 +18,7 @@ from datasets.trialdata import TRUTH, read_trial
 @dataclass
 class LabelResult:
     trial: int
-    status: str  # written | unchanged | kept-reviewed | skipped
+    status: str  # written | unchanged | kept-reviewed | skipped | corrupt
     labels: TrialLabels | None = None  # what is on file afterwards
     proposed: TrialLabels | None = None
     score: TrialScore | None = None
@@ -47,7 +50,12 @@ def label_session(
             what = ".partial" if kinds.get("partial") else "recovered copy"
             message = f"crashed mid-trial (only a {what}), not labelled"
             results.append(LabelResult(n, "skipped", message=message))
+    hashes = journal_hashes(open_session(session_dir))
     for n, path in trial_files(session_dir, trials):
+        check = _check_file(path, hashes.get(path.name))
+        if not check.intact:
+            results.append(LabelResult(n, "corrupt", message=corrupt_message(check)))
+            continue
         trial = read_trial(path, truth=score)
         if score and trial.truth_state is None:
             raise LabelError(
@@ -57,7 +65,7 @@ def label_session(
         if status != "complete":
             results.append(LabelResult(n, "skipped", message=f"recording {status}, not labelled"))
             continue
-        proposed = propose(trial, file_sha256(path), config, number=n)
+        proposed = propose(trial, check.sha256, config, number=n)
         what, on_file = write_labels(session_dir, proposed)
         result = LabelResult(n, what, on_file, proposed)
         if what == "kept-reviewed":
@@ -68,6 +76,22 @@ def label_session(
             result.score = score_trial(trial, proposed)
         results.append(result)
     return sorted(results, key=lambda r: r.trial)
+
+
+def corrupt_message(check: FileCheck) -> str:
+    """Why a corrupt file is not labelled, and that what is on file stays."""
+    return (
+        f"{check.path.name} is corrupt: {check.problem}; not labelled, and any labels on "
+        "file are kept as they are"
+    )
+
+
+def verified_trial_file(session_dir: Path, path: Path) -> FileCheck:
+    """The check of one trial file against its session's journal; LabelError if corrupt."""
+    check = check_trial_file(open_session(session_dir), path)
+    if not check.intact:
+        raise LabelError(corrupt_message(check))
+    return check
 
 
 def review_trial(
@@ -98,10 +122,16 @@ def review_trial(
         raise LabelError(
             f"trial {trial} has no labels to review yet; run `rig label {session_dir}` first"
         )
-    sha = file_sha256(path)
+    check = verified_trial_file(session_dir, path)
+    sha = check.sha256
     if old.file_sha256 != sha:
-        raise LabelError(f"the labels of trial {trial} were made for another version of its file")
+        raise LabelError(
+            f"the labels of trial {trial} were made for another version of its file; run "
+            f"`rig label {session_dir} --trial {trial}` first"
+        )
     t0 = old.trial_start_ns
+    length_s = _trial_length_s(path, t0)
+    _check_times(length_s, slips, separation_s, failure_s)
 
     def ns(seconds: float) -> int:
         return t0 + int(round(seconds * 1e9))
@@ -136,3 +166,40 @@ def review_trial(
     )
     _, on_file = write_labels(session_dir, labels)
     return on_file
+
+
+def _trial_length_s(path: Path, t0: int) -> float:
+    """Seconds from the trial's start to its last recorded message."""
+    from acquisition.reader import open_trial
+
+    stats = open_trial(path).summary.statistics
+    return max(0.0, (stats.message_end_time - t0) / 1e9) if stats else math.inf
+
+
+def _check_times(
+    length_s: float,
+    slips: list[tuple[float, float]] | None,
+    separation_s: float | None,
+    failure_s: float | None,
+) -> None:
+    """Every reviewed time lies inside the trial, slips are ordered and end by the end."""
+    span = f"the trial runs from 0 to {length_s:.2f} s"
+    given = [("separation", separation_s), ("failure", failure_s)]
+    for a, b in slips or []:
+        given += [("slip start", a), ("slip end", b)]
+    for what, t in given:
+        if t is None:
+            continue
+        if not math.isfinite(t) or not 0 <= t <= length_s:
+            raise LabelError(f"the {what} at {t:g} s is outside the trial: {span}")
+    ordered = sorted(slips or [])
+    for (a, b), (c, _) in zip(ordered, ordered[1:], strict=False):
+        if c < b:
+            raise LabelError(f"the slips {a:g}–{b:g} s and from {c:g} s overlap; give them apart")
+    end = failure_s if failure_s is not None else separation_s
+    for a, b in ordered:
+        if end is not None and b > end:
+            what = "failure" if failure_s is not None else "separation"
+            raise LabelError(
+                f"the slip {a:g}–{b:g} s runs past the {what} at {end:g} s: a slip ends by then"
+            )

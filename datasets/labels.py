@@ -36,6 +36,13 @@ CLASS_RULE = (
     "else slip inside any [start_ns, end_ns); else no_slip"
 )
 CLASS_CODES = {name: i for i, name in enumerate(GRASP_STATES)}
+# one colour per class in every plot: the label plots here and the analysis figures
+CLASS_COLOURS = {
+    "no_slip": "#9e9e9e",
+    "slip": "#ff9f1c",
+    "failed_grasp": "#e63946",
+    "successful_pick": "#2a9d3f",
+}
 _NO_SLIP, _SLIP, _FAILED, _PICKED = (CLASS_CODES[s] for s in GRASP_STATES)
 
 
@@ -188,11 +195,24 @@ def read_labels(session_dir: Path, trial: int) -> TrialLabels | None:
     if not path.exists():
         return None
     try:
-        return TrialLabels.from_json(json.loads(path.read_text()))
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict):
+            raise LabelError("it holds no JSON object")
+        labels = TrialLabels.from_json(data)
+    except OSError as e:
+        raise LabelError(f"{path} cannot be read ({e.strerror or e})") from e
+    except (LabelError, KeyError, TypeError, ValueError, AttributeError) as e:
+        detail = str(e) if isinstance(e, LabelError | ValueError) else f"{type(e).__name__}: {e}"
         raise LabelError(
-            f"{path} cannot be read ({type(e).__name__}: {e}); fix or delete it"
-        ) from e
+            f"{path} is not a label file this suite reads ({detail}); fix it, or move it "
+            "away and label the trial again"
+        ) from None
+    if labels.trial != trial:
+        raise LabelError(
+            f"{path} holds the labels of trial {labels.trial}, not {trial}; move it to "
+            f"{label_path(session_dir, labels.trial).name} or label the trial again"
+        )
+    return labels
 
 
 def write_labels(session_dir: Path, labels: TrialLabels) -> tuple[str, TrialLabels]:

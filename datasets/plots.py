@@ -16,16 +16,11 @@ from matplotlib.patches import Patch
 
 from datasets.align import hold
 from datasets.camera_features import CameraConfig, FrameCache
-from datasets.labels import CLASS_CODES, TrialLabels
+from datasets.labels import CLASS_CODES, CLASS_COLOURS, TrialLabels
 from datasets.trialdata import TrialData
 from rig.samples import GRASP_STATES
 
-COLOURS = {
-    "no_slip": "#ffffff",
-    "slip": "#ffb347",
-    "failed_grasp": "#ff6b6b",
-    "successful_pick": "#77dd77",
-}
+COLOURS = CLASS_COLOURS  # shared with the analysis figures
 _MARKED_EVENTS = ("pull_started", "release_fired", "pull_finished", "gripper_opened")
 
 
@@ -124,8 +119,8 @@ def _shade(ax, x: np.ndarray, codes: np.ndarray) -> None:
     stops = np.concatenate((edges, [len(codes) - 1]))
     for a, b in zip(starts, stops, strict=True):
         state = GRASP_STATES[int(codes[a])]
-        if state != "no_slip":
-            ax.axvspan(x[a], x[b], color=COLOURS[state], alpha=0.5, lw=0)
+        alpha = 0.15 if state == "no_slip" else 0.5  # the common state, a light tint
+        ax.axvspan(x[a], x[b], color=COLOURS[state], alpha=alpha, lw=0)
 
 
 def _label_events(labels: TrialLabels) -> list[int]:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from acquisition.integrity import check_file
 from acquisition.session import open_session
 from datasets.errors import DatasetError, LabelError
 from datasets.labels import TrialLabels, label_path, read_labels
@@ -119,6 +120,11 @@ def discover(session_dir: Path) -> list[TrialSource]:
             continue
         entry = by_file.get(src.path.name, {})
         src.journal_sha256 = entry.get("sha256") or None
+        if src.journal_sha256:  # cheap: one hash; a file without one is checked as it is read
+            check = check_file(src.path, src.journal_sha256)
+            if not check.intact:
+                src.problem = f"{src.path.name} is corrupt: {check.problem}"
+                continue
         if entry.get("kind") == "trial_aborted":
             src.problem = f"aborted during recording ({entry.get('reason') or 'no reason given'})"
             continue

@@ -80,6 +80,9 @@ def _dataset_command(args: argparse.Namespace, console: Console) -> int:
         raise ConfigError("--seed and --fractions split by trial; they do not go with --train")
     if by_session and not by_session.get("train"):
         raise ConfigError("a dataset by session needs a training split: give --train SESSION...")
+    from rig.folders import check_writable
+
+    check_writable(args.out, "--out")
     start = time.perf_counter()
     try:
         manifest = build_dataset(
@@ -99,13 +102,23 @@ def _dataset_command(args: argparse.Namespace, console: Console) -> int:
     for split, counts in manifest["splits"].items():
         classes = ", ".join(f"{k} {v}" for k, v in counts["classes"].items())
         console.print(
-            f"{split:<5} {counts['trials']:>4} trials {counts['samples']:>8} samples  ({classes})"
+            f"{split:<5} {counts['trials']:>4} trials {counts['samples']:>8} samples  ({classes})",
+            markup=False,
         )
+        absent = [k for k, v in counts["classes"].items() if not v]
+        if not counts["trials"]:
+            console.print(f"note: the {split} split is empty (no session or fraction for it)")
+        elif absent:
+            console.print(
+                f"note: the {split} split has no sample of {', '.join(absent)}",
+                markup=False,
+            )
     left_out = len(manifest["excluded"])
     trials = len(manifest["sources"])
     console.print(
         f"dataset in {args.out}: {trials} trials, {len(manifest['features'])} features, "
-        f"{left_out} trial(s) left out; {seconds:.1f} s"
+        f"{left_out} trial(s) left out; {seconds:.1f} s",
+        markup=False,
     )
     return 0
 
@@ -120,6 +133,12 @@ def build_config(args):
     config = BuildConfig()
     if args.config:
         data = load_config_file(Path(args.config))
+        if not isinstance(data, dict) or not all(
+            isinstance(data.get(t, {}), dict) for t in ("camera", "qa", "split")
+        ):
+            raise ConfigError(
+                f"{args.config}: give [camera], [qa] and [split] as tables of settings"
+            )
         unknown = sorted(set(data) - {"camera", "qa", "split", "not_features"})
         if unknown:
             raise ConfigError(
@@ -133,16 +152,21 @@ def build_config(args):
             )
         except TypeError as e:
             raise ConfigError(f"{args.config} [qa]: {e}") from None
-        config = replace(
-            config,
-            camera=CameraConfig.from_dict(data.get("camera", {})),
-            qa=qa,
-            seed=int(split.get("seed", config.seed)),
-            fractions=tuple(split.get("fractions", config.fractions)),
-            not_features=tuple(data.get("not_features", config.not_features)),
-        )
+        try:
+            config = replace(
+                config,
+                camera=CameraConfig.from_dict(data.get("camera", {})),
+                qa=qa,
+                seed=int(split.get("seed", config.seed)),
+                fractions=tuple(float(f) for f in split.get("fractions", config.fractions)),
+                not_features=tuple(data.get("not_features", config.not_features)),
+            )
+        except (TypeError, ValueError) as e:
+            raise ConfigError(f"{args.config}: a setting has the wrong type ({e})") from None
     if args.seed is not None:
         config = replace(config, seed=args.seed)
+    if not 0 <= config.seed < 2**63:
+        raise ConfigError(f"the split seed is a whole number of 0 or more, not {config.seed}")
     if args.fractions:
         config = replace(config, fractions=tuple(args.fractions))
     if args.workers is not None:

@@ -1,6 +1,7 @@
 """`rig label`: propose labels, score them against truth, plot them, review them."""
 
 import argparse
+import math
 from pathlib import Path
 
 from rich.console import Console
@@ -107,18 +108,22 @@ def _auto(session: Path, args, console: Console) -> int:
 
     if args.reviewer:
         raise ConfigError("--reviewer goes with `rig label review SESSION --trial N`")
+    _refuse_review_options(args)
     config = labeller_config(args)
+    _labels_folder(session)
     results = label_session(session, config, args.trial, score=args.score)
     for r in results:
         if r.labels is None:
-            console.print(f"trial {r.trial:04d}: {r.message}")
+            console.print(f"trial {r.trial:04d}: {r.message}", markup=False, soft_wrap=True)
             continue
         lab = r.labels
         slips = f" after {len(lab.slips)} slip(s)" if lab.slips else ""
         extra = f"; {r.message}" if r.message else ""
         console.print(
             f"trial {r.trial:04d}: {lab.outcome}{slips} — {r.status}, revision {lab.revision}"
-            f" ({lab.labeller}){extra}"
+            f" ({lab.labeller}){extra}",
+            markup=False,
+            soft_wrap=True,
         )
     if not results:
         console.print("no finished trials to label")
@@ -126,7 +131,20 @@ def _auto(session: Path, args, console: Console) -> int:
         scores = [r.score for r in results if r.score is not None]
         console.print(_score_table(scores))
         console.print(_score_summary(SessionScore(scores)), soft_wrap=True)
+    corrupt = [r.trial for r in results if r.status == "corrupt"]
+    if corrupt:
+        console.print(
+            f"{len(corrupt)} trial file(s) corrupt, not labelled: trial "
+            f"{', '.join(map(str, corrupt))}; `rig inspect {session}` shows every file's "
+            f"state, and `rig run --resume {session}` records those trials again",
+            markup=False,
+            soft_wrap=True,
+        )
+        return EXIT_FAULT
     return 0
+
+
+EXIT_FAULT = 1  # the command ran, but some trials could not be done
 
 
 _SHORT = {"no_slip": "held", "failed_grasp": "failed", "successful_pick": "picked"}
@@ -168,23 +186,64 @@ def _score_summary(total) -> str:
 
 
 def _plot(session: Path, args, console: Console) -> int:
-    from datasets.labelling import trial_files
+    from datasets.errors import LabelError
+    from datasets.labelling import trial_files, verified_trial_file
     from datasets.labels import read_labels
     from datasets.plots import plot_trial
     from datasets.trialdata import read_trial
+    from rig.folders import check_writable
 
     out_dir = Path(args.out) if args.out else session / "labels" / "plots"
-    for n, path in trial_files(session, args.trial):
-        labels = read_labels(session, n)
+    files = trial_files(session, args.trial)
+    check_writable(out_dir, "--out" if args.out else "the session's labels/plots folder")
+    failed = 0
+    for n, path in files:
+        try:
+            verified_trial_file(session, path)
+            labels = read_labels(session, n)
+        except LabelError as e:
+            console.print(f"trial {n:04d}: {e}", markup=False, soft_wrap=True)
+            failed += 1
+            continue
         png = plot_trial(read_trial(path, truth=True), labels, out_dir / f"trial-{n:04d}.png")
         note = "" if labels is not None else " (no labels yet: run `rig label` first)"
-        console.print(f"trial {n:04d}: {png}{note}")
-    return 0
+        console.print(f"trial {n:04d}: {png}{note}", markup=False, soft_wrap=True)
+    return EXIT_FAULT if failed else 0
+
+
+def _labels_folder(session: Path) -> None:
+    """Refuse a session that is not one, or whose labels folder cannot be written."""
+    from acquisition.session import open_session
+    from datasets.labels import LABELS_DIR
+    from rig.folders import check_writable
+
+    check_writable(open_session(session).path / LABELS_DIR, "the labels folder")
+
+
+def _refuse_review_options(args) -> None:
+    given = [
+        flag
+        for flag, value in (
+            ("--slip", args.slip),
+            ("--no-slip", args.no_slip),
+            ("--separation", args.separation),
+            ("--failure", args.failure),
+            ("--held", args.held),
+            ("--reject", args.reject),
+            ("--note", args.note),
+        )
+        if value not in (None, False)
+    ]
+    if given:
+        raise ConfigError(
+            f"{', '.join(given)} go with `rig label review SESSION --trial N --reviewer NAME`"
+        )
 
 
 def _review(session: Path, args, console: Console) -> int:
     from datasets.labelling import review_trial
 
+    _labels_folder(session)
     if not args.reviewer:
         raise ConfigError("`rig label review` needs --reviewer NAME")
     if not args.trial or len(args.trial) != 1:
@@ -208,7 +267,9 @@ def _review(session: Path, args, console: Console) -> int:
     verdict = f"rejected: {labels.note}" if labels.qa == "fail" else labels.outcome
     console.print(
         f"trial {labels.trial:04d}: {verdict} — reviewed by {labels.labeller}, "
-        f"revision {labels.revision}"
+        f"revision {labels.revision}",
+        markup=False,
+        soft_wrap=True,
     )
     return 0
 
@@ -218,6 +279,8 @@ def _interval(text: str) -> tuple[float, float]:
         a, b = (float(v) for v in text.split(":"))
     except ValueError:
         raise ConfigError(f"--slip {text!r}: give START:END in seconds, e.g. 2.45:3.01") from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise ConfigError(f"--slip {text!r}: START and END are times in seconds")
     if b <= a:
         raise ConfigError(f"--slip {text!r}: END must come after START")
     return a, b

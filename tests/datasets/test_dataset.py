@@ -12,7 +12,7 @@ import datasets
 from datasets.build import BuildConfig, build_dataset
 from datasets.errors import BadInputError
 from datasets.extract import board_columns
-from datasets.labels import label_path, read_labels
+from datasets.labels import file_sha256, label_path, read_labels
 from rig_suite.cli import main
 from tests.datasets_sessions import copy_session, session
 
@@ -174,7 +174,22 @@ def test_load_returns_frames_and_arrays_with_feature_names(built):
 
 
 def _rewrite(path: Path, topic: str = "", outcome: dict | None = None) -> None:
-    """Rewrite a trial file without the messages of `topic`, or with `outcome` merged in."""
+    """Rewrite a trial file without the messages of `topic`, or with `outcome` merged in.
+
+    The journal's sha256 is changed to match, as if the trial had been recorded so:
+    otherwise the file is corrupt, which is another test.
+    """
+    _write_without(path, topic, outcome)
+    journal = path.parent / "journal.jsonl"
+    sha = file_sha256(path)
+    entries = [json.loads(line) for line in journal.read_text().splitlines()]
+    for e in entries:
+        if e.get("file") == path.name and e.get("sha256"):
+            e["sha256"] = sha
+    journal.write_text("".join(json.dumps(e) + "\n" for e in entries))
+
+
+def _write_without(path: Path, topic: str, outcome: dict | None) -> None:
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -242,7 +257,7 @@ def test_skip_bad_leaves_them_out_and_the_manifest_says_why(tmp_path, damaged):
     bad = [f"{s.name}/trial-000{n}" for n in (1, 2, 5)] + [f"{p.name}/trial-000{n}" for n in (1, 2)]
     assert set(reasons) == set(bad)
     assert "no labels" in reasons[f"{s.name}/trial-0001"]
-    assert "cannot be read" in reasons[f"{s.name}/trial-0002"]
+    assert "trial-0002.mcap is corrupt: its sha256 differs" in reasons[f"{s.name}/trial-0002"]
     assert "crashed" in reasons[f"{s.name}/trial-0005"]
     assert "missing topic /camera/image" in reasons[f"{p.name}/trial-0001"]
     assert "rejected by Ada" in reasons[f"{p.name}/trial-0002"]

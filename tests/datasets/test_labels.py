@@ -31,18 +31,22 @@ def scores(slip, pick):
     return SessionScore([r.score for s in (slip, pick) for r in label_session(s, score=True)])
 
 
-def test_automatic_labels_agree_with_the_truth_on_95_percent_of_samples(scores):
+SAMPLE_S = 1 / 150  # one /board sample
+
+
+def test_automatic_labels_agree_with_the_truth_on_99_99_percent_of_samples(scores):
+    # what the README claims for the simulated rig
     assert len(scores.trials) == 8
-    assert scores.agreement >= 0.95
-    assert min(s.agreement for s in scores.trials) >= 0.9
+    assert scores.agreement >= 0.9999
+    assert min(s.agreement for s in scores.trials) >= 0.999
     assert scores.outcome_mismatches == 0
 
 
-def test_separation_and_failure_times_are_within_50_ms_of_the_truth(scores):
+def test_separation_and_failure_times_are_exact_to_the_sample(scores):
     # the sessions hold both endings, or the check below would be empty
     assert {s.true_outcome for s in scores.trials} >= {"failed_grasp", "successful_pick"}
-    assert scores.median_error_s("separation_error_s") <= 0.05
-    assert scores.median_error_s("failure_error_s") <= 0.05
+    assert scores.max_error_s("separation_error_s") <= SAMPLE_S
+    assert scores.max_error_s("failure_error_s") <= SAMPLE_S
 
 
 def test_every_true_slip_longer_than_100_ms_is_found(scores):
