@@ -86,10 +86,14 @@ def _mean(scored: list[dict], classes: list[str]) -> dict:
     for c in classes:
         entry = {}
         for key in ("precision", "recall", "f1"):
-            values = np.array([m["per_class"][c][key] for m in scored])
-            entry[key] = float(values.mean())
+            # folds where the class is absent have no score: the mean is over the others
+            values = np.array(
+                [m["per_class"][c][key] for m in scored if m["per_class"][c][key] is not None]
+            )
+            entry[key] = float(values.mean()) if len(values) else None
             if len(values) > 1:
                 entry[f"{key}_std"] = float(values.std(ddof=1))
         out["per_class"][c] = entry
-    out["macro_f1"] = float(np.mean([m["macro_f1"] for m in scored]))
+    macro = [m["macro_f1"] for m in scored if m["macro_f1"] is not None]
+    out["macro_f1"] = float(np.mean(macro)) if macro else None
     return out

@@ -116,6 +116,12 @@ def dataset_info(dataset) -> dict:
             s: {"trials": c.get("trials"), "outcomes": c.get("outcomes", {})}
             for s, c in m.get("splits", {}).items()
         },
+        # how a person names a trial: its session folder and number, not its uid
+        "trial_names": {
+            src["trial_id"]: f"{src['session']}/trial-{int(src['trial']):04d}"
+            for src in m.get("sources", [])
+            if {"trial_id", "session", "trial"} <= set(src)
+        },
     }
 
 
@@ -145,6 +151,14 @@ def with_plant(data: Data, plant: Data, uses_pca: bool = False) -> Data:
         )
     if uses_pca and data.info.get("pca_sha256") != plant.info.get("pca_sha256"):
         raise AnalysisError("the plant dataset's camera_pca_* come from another PCA")
+    ours_ids = {t for s in data.splits.values() for t in s.trial_ids}
+    shared = sorted(ours_ids & {t for s in plant.splits.values() for t in s.trial_ids})
+    if shared:
+        raise AnalysisError(
+            f"plant dataset {plant.info.get('name')} shares {len(shared)} trial(s) with "
+            f"{data.info.get('name')} (e.g. {shared[0]}): a plant score must come from trials "
+            "the models never saw; build the plant dataset from other sessions"
+        )
     parts = [plant.splits[s] for s in plant.splits]
     index = [plant.feature_names.index(n) for n in data.feature_names]
     offsets = np.cumsum([0] + [len(p.trial_ids) for p in parts])

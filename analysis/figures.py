@@ -12,6 +12,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from analysis.events import EVENT_LABELS, runs
+from datasets.labels import CLASS_COLOURS
 
 NAMES = {
     "no_slip": "No Slip",
@@ -19,14 +20,7 @@ NAMES = {
     "failed_grasp": "Failed Grasp",
     "successful_pick": "Successful Pick",
 }
-SHADE = {
-    "no_slip": None,
-    "slip": "#ff9f9f",
-    "failed_grasp": "#b7b7ff",
-    "successful_pick": "#9fdf9f",
-}
-LINE = {"no_slip": "tab:blue", "slip": "tab:red", "failed_grasp": "tab:purple"}
-LINE["successful_pick"] = "black"
+COLOURS = CLASS_COLOURS  # the same colour for a class as in `rig label plot`
 DPI = 100
 
 
@@ -67,55 +61,52 @@ def confusion_png(
 
 
 def timeline_png(panels: list[dict], classes: list[str], path: Path, title: str = "") -> Path:
-    """One trial, one panel per model: labels shaded, each class's prediction a line.
+    """One trial, one panel per model, one lane per class, as the paper's figures read.
 
-    Each panel dict: `title`, `t_s`, `y_true`, `y_pred`, `marks` [(event, sample)]. A
-    high line means that class is predicted; lines are offset a little so none hides
-    another. Separation (first labelled pick) is a dashed green line, failure a dashed
-    purple one; each counted event is a triangle at the top, named in the legend.
+    Each panel dict: `title`, `t_s`, `y_true`, `y_pred`, `marks` [(event, sample)]. In
+    each class's lane the upper bar is where the model predicted that class and the
+    lower, paler bar where it is labelled, so a prediction sits right over its label and
+    a miss or a false call shows as a bar alone. Each counted event is a triangle above
+    the lanes, named in the legend.
     """
-    fig = _figure((11, (2.3 if len(panels) <= 3 else 1.5) * len(panels) + 0.8))
+    fig = _figure((11, (0.45 * len(classes) + 0.9) * len(panels) + 1.0))
     axes = np.atleast_1d(fig.subplots(len(panels), 1, sharex=True))
     event_styles = dict(zip(EVENT_LABELS, "v^<>sDo", strict=True))
     seen_events = set()
+    top = len(classes)
     for ax, p in zip(axes, panels, strict=True):
         t = np.asarray(p["t_s"])
         y_true, y_pred = np.asarray(p["y_true"]), np.asarray(p["y_pred"])
         dt = float(np.median(np.diff(t))) if len(t) > 1 else 1 / 150
         for code, name in enumerate(classes):
-            if SHADE.get(name):
-                for a, b in runs(y_true == code):
-                    ax.axvspan(t[a], t[b - 1] + dt, color=SHADE[name], alpha=0.6, lw=0)
-            level = (y_pred == code).astype(float) * (1 - 0.03 * code) + 0.015 * code
-            ax.step(t, level, where="post", color=LINE.get(name), lw=1.2)
-        for name, colour in (("successful_pick", "green"), ("failed_grasp", "tab:purple")):
-            hits = np.flatnonzero(y_true == classes.index(name))
-            if len(hits):
-                ax.axvline(t[hits[0]], color=colour, ls="--", lw=1.2)
+            lane = top - 1 - code  # the first class on top
+            colour = COLOURS.get(name, "0.5")
+            for y, rows, alpha in ((lane + 0.5, y_pred, 1.0), (lane + 0.1, y_true, 0.4)):
+                spans = [(t[a], t[b - 1] + dt - t[a]) for a, b in runs(rows == code)]
+                ax.broken_barh(spans, (y, 0.38), color=colour, alpha=alpha, lw=0)
+            if lane:
+                ax.axhline(lane, color="0.85", lw=0.6)
         for event, at in p.get("marks", []):
-            ax.plot(t[min(at, len(t) - 1)], 1.12, event_styles[event], color="darkorange", ms=8)
+            ax.plot(t[min(at, len(t) - 1)], top + 0.3, event_styles[event], color="black", ms=6)
             seen_events.add(event)
-        ax.set_ylim(-0.1, 1.25)
-        ax.set_yticks([0, 1], ["off", "on"])
+        ax.set_ylim(0, top + 0.6)
+        ax.set_yticks(
+            [top - 1 - i + 0.5 for i in range(top)], [NAMES.get(c, c) for c in classes], fontsize=8
+        )
+        ax.tick_params(axis="y", length=0)
         ax.set_title(p.get("title", ""), fontsize=9, loc="left")
     axes[-1].set_xlabel("time since the trial's start (s)")
     handles = [
-        Line2D([], [], color=LINE.get(c), lw=1.5, label=f"predicted {NAMES.get(c, c)}")
-        for c in classes
+        Patch(color="0.3", label="upper bar: predicted"),
+        Patch(color="0.3", alpha=0.4, label="lower bar: labelled"),
     ]
+    handles += [Patch(color=COLOURS.get(c, "0.5"), label=NAMES.get(c, c)) for c in classes]
     handles += [
-        Patch(color=SHADE[c], alpha=0.6, label=f"labelled {NAMES[c]}")
-        for c in classes
-        if SHADE.get(c)
-    ]
-    handles += [Line2D([], [], color="green", ls="--", label="separation")]
-    handles += [Line2D([], [], color="tab:purple", ls="--", label="failure")]
-    handles += [
-        Line2D([], [], ls="", marker=event_styles[e], color="darkorange", label=EVENT_LABELS[e])
+        Line2D([], [], ls="", marker=event_styles[e], color="black", label=EVENT_LABELS[e])
         for e in EVENT_LABELS
         if e in seen_events
     ]
-    fig.legend(handles=handles, loc="outside lower center", ncol=5, fontsize=7, frameon=False)
+    fig.legend(handles=handles, loc="outside lower center", ncol=6, fontsize=7, frameon=False)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=DPI)
@@ -147,7 +138,7 @@ def f1_heatmap_png(rows: list[str], classes: list[str], f1: np.ndarray, path: Pa
             ax.text(
                 j,
                 i,
-                f"{f1[i, j]:.0%}",
+                "absent" if np.isnan(f1[i, j]) else f"{f1[i, j]:.0%}",
                 ha="center",
                 va="center",
                 fontsize=8,

@@ -88,7 +88,7 @@ def timelines(
     out = []
     for i in pick_trials([ev for _, ev in named], n):
         ev0 = named[0][1]
-        trial = ev0.trial_ids[i]
+        trial = ev0.name(i) if hasattr(ev0, "name") else ev0.trial_ids[i]
         te = ev0.events["trials"][i]
         panels = []
         for name, ev in named:
@@ -96,8 +96,8 @@ def timelines(
                 f"{EVENT_LABELS[k]} {v}" for k, v in ev.events["trials"][i].counts.items() if v
             )
             panels.append(trial_panel(ev, i, f"{name}: {counted or 'no events'}"))
-        file = f"{prefix}-{trial}.png"
-        figures.timeline_png(panels, classes, folder / file, f"trial {trial} ({te.outcome})")
+        file = f"{prefix}-{trial.replace('/', '-')}.png"
+        figures.timeline_png(panels, classes, folder / file, f"{trial} ({te.outcome})")
         out.append(file)
     return out
 
@@ -225,7 +225,8 @@ def write_ablation_report(result: dict, folder: Path, data=None, n_trials: int =
             [
                 [result["results"][s][kind]["per_class"][c]["f1"] for c in result["classes"]]
                 for s in result["sensors"]
-            ]
+            ],
+            dtype=float,  # an absent class's None is NaN: a blank cell
         )
         file = f"ablation-{kind}.png"
         figures.f1_heatmap_png(

@@ -3,7 +3,7 @@
 import os
 import platform
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import metadata
 
 import numpy as np
@@ -115,6 +115,11 @@ class Evaluation:
     t_s: np.ndarray
     metrics: dict
     events: dict
+    trial_names: dict[str, str] = field(default_factory=dict)  # trial id -> session/trial-NNNN
+
+    def name(self, i: int) -> str:
+        """Trial `i` as a person names it: its session and number."""
+        return self.trial_names.get(self.trial_ids[i], self.trial_ids[i])
 
     def summary(self) -> dict:
         """The numbers, without the per-sample arrays (JSON-ready)."""
@@ -185,4 +190,5 @@ def evaluation_from(
         s.t_s,
         classification(s.y, y_pred, data.classes),
         count_events(s.y, y_pred, names, data.classes, events),
+        dict(data.info.get("trial_names", {})),
     )

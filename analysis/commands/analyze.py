@@ -1,6 +1,8 @@
 """`rig analyze`: train and evaluate grasp-state models, the ablation and the combinations."""
 
 import argparse
+import json
+import re
 import time
 from pathlib import Path
 
@@ -117,12 +119,152 @@ def _arguments(analyze: argparse.ArgumentParser) -> None:
 
 def analyze_command(args: argparse.Namespace, console: Console) -> int:
     if args.action is None:
-        console.print("give an action: rig analyze train | evaluate | ablation | combos (--help)")
-        return EXIT_USAGE
+        raise ConfigError(
+            "give an action: rig analyze train | evaluate | ablation | combos (--help)"
+        )
     handler = {"train": _train, "evaluate": _evaluate, "ablation": _ablation, "combos": _combos}
-    if args.jobs == 0:
-        raise ConfigError("--jobs is a number of processes (-1: every core), not 0")
+    preflight(args)  # every mistake answers before scikit-learn or PyTorch is imported
     return handler[args.action](args, console)
+
+
+# option -> (the test its value must pass, what it must be); None is "not given"
+_RANGES = {
+    "jobs": (lambda v: v == -1 or v >= 1, "a number of processes, at least 1 (-1: every core)"),
+    "seed": (lambda v: 0 <= v < 2**32, "a whole number from 0 to 2**32 - 1"),
+    "filter": (lambda v: v >= 0, "a window of 0 samples or more (0: none)"),
+    "trees": (lambda v: v >= 1, "at least 1"),
+    "stride": (lambda v: v >= 1, "at least 1"),
+    "max_samples": (lambda v: 0 < v <= 1, "a fraction above 0 and at most 1"),
+    "window": (lambda v: v >= 2, "at least 2 samples"),
+    "epochs": (lambda v: v >= 1, "at least 1"),
+    "lr": (lambda v: 0 < v < float("inf"), "a learning rate above 0"),
+    "hidden": (lambda v: v >= 1, "at least 1"),
+    "batch": (lambda v: v >= 1, "at least 1"),
+    "lstm_subsample": (lambda v: v >= 1, "at least 1 (1: every sequence)"),
+    "trials": (lambda v: v >= 0, "a number of timelines, 0 or more"),
+}
+_DEVICE = re.compile(r"^(auto|cpu|cuda(:\d+)?)$")
+
+
+def preflight(args: argparse.Namespace) -> None:
+    """Check the options, the dataset, the model and --out cheaply, before any work."""
+    for dest, (ok, what) in _RANGES.items():
+        value = getattr(args, dest, None)
+        if value is not None and not ok(value):
+            raise ConfigError(f"--{dest.replace('_', '-')} is {what}, not {value:g}")
+    device = getattr(args, "device", None)
+    if device is not None and not _DEVICE.match(device):
+        raise ConfigError(f"--device is cpu, cuda, cuda:N or auto, not {device!r}")
+    if getattr(args, "folds", 0) == 1 or getattr(args, "folds", 0) < 0:
+        raise ConfigError("--folds is 0 (score on --split) or at least 2")
+    if getattr(args, "sensors", None) is not None:
+        from analysis.sensors import sensor_set
+
+        for text in args.sensors if isinstance(args.sensors, list) else [args.sensors]:
+            sensor_set(text)
+    if args.action == "train" and args.model == "both":
+        raise ConfigError("train makes one model: --model rf or --model lstm")
+    if getattr(args, "model", None) in ("lstm", "both") or getattr(args, "lstm_wanted", False):
+        _need_torch(args)
+    manifest = _manifest(args.dataset)
+    if args.action == "evaluate":
+        _model_meta(args.model_dir)
+        _holds_trials(args.dataset, manifest, args.split)
+    elif args.action == "ablation" and args.folds == 0:
+        _holds_trials(args.dataset, manifest, args.split)
+    elif args.action == "combos":
+        _holds_trials(args.dataset, manifest, "test")
+    _holds_trials(args.dataset, manifest, "train")
+    if args.action == "combos" and args.plant is not None:
+        _manifest(args.plant)
+    out = _planned_out(args, manifest)
+    if out is not None:
+        _check_out(out, args.overwrite)
+
+
+def warn_absent(console: Console, manifest: dict, split: str, consequence: str) -> None:
+    """Say which classes a split lacks, before a model is fit on it."""
+    for c in absent_classes(manifest, split):
+        console.print(
+            f"warning: the {split} split has no sample of {c}: {consequence}",
+            markup=False,
+            soft_wrap=True,
+        )
+
+
+def _need_torch(args) -> None:
+    import importlib.util
+
+    if importlib.util.find_spec("torch") is None:
+        from analysis.lstm import INSTALL_HINT
+
+        raise ConfigError(f"the LSTM needs PyTorch, which is not installed: {INSTALL_HINT}")
+
+
+def _manifest(path: Path) -> dict:
+    """A dataset's manifest, read without loading a table."""
+    path = Path(path)
+    file = path / "manifest.json"
+    if not path.is_dir():
+        raise ConfigError(f"{path} is not a dataset folder; build one with `rig dataset build`")
+    if not file.is_file():
+        raise ConfigError(f"{path} is not a dataset (no manifest.json); build one first")
+    try:
+        manifest = json.loads(file.read_text())
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"{file} cannot be read ({e}); build the dataset again") from None
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("splits"), dict):
+        raise ConfigError(f"{file} is not a dataset manifest; build the dataset again")
+    return manifest
+
+
+def _holds_trials(path: Path, manifest: dict, split: str) -> None:
+    splits = manifest["splits"]
+    if split not in splits:
+        raise ConfigError(f"{path} has no {split!r} split; it has {', '.join(splits) or 'none'}")
+    counts = splits[split]
+    if not counts.get("trials"):
+        raise ConfigError(
+            f"the {split} split of {path} holds no trials (it was built empty); build the "
+            "dataset again with more trials or other fractions, or choose another --split"
+        )
+
+
+def absent_classes(manifest: dict, split: str) -> list[str]:
+    """The classes no sample of `split` is labelled with."""
+    classes = manifest["splits"].get(split, {}).get("classes", {})
+    return [c for c, n in classes.items() if not n]
+
+
+def _model_meta(path: Path) -> dict:
+    path = Path(path)
+    file = path / "model.json"
+    if not file.is_file():
+        raise ConfigError(
+            f"{path} is not a model (no model.json); train one with `rig analyze train`"
+        )
+    try:
+        return json.loads(file.read_text())
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"{file} cannot be read ({e}); train the model again") from None
+
+
+def _planned_out(args, manifest: dict) -> Path | None:
+    if args.action == "train":
+        return Path(args.out)
+    name = Path(args.dataset).name
+    if args.action == "evaluate":
+        return Path(args.out or Path(args.model_dir) / f"evaluate-{name}-{args.split}")
+    default = Path("reports") / f"{name}-{args.action}"
+    return Path(args.out) if args.out else default
+
+
+def _check_out(path: Path, overwrite: bool) -> None:
+    from rig.folders import check_writable
+
+    check_writable(path, "--out")
+    if path.exists() and any(path.iterdir()) and not overwrite:
+        raise ConfigError(f"{path} is not empty; choose another --out (or pass --overwrite)")
 
 
 def _log(console: Console):
@@ -169,26 +311,27 @@ def _out_folder(path: Path, overwrite: bool) -> Path:
 
 def _train(args, console: Console) -> int:
     from analysis import fit, load_data, save, sensor_set
+    from analysis.metrics import f1_text
     from analysis.report import write_model_report
 
     sensors = sensor_set(args.sensors)
-    if args.model == "both":
-        raise ConfigError("train makes one model: --model rf or --model lstm")
     config = configs(args, console, default_both=False)[args.model or "rf"]
+    warn_absent(console, _manifest(args.dataset), "train", "the model can never predict it")
     data = load_data(args.dataset)
     model = fit(data, sensors, args.model or "rf", config, jobs=args.jobs, log=_log(console))
     folder = save(model, args.out, overwrite=args.overwrite)
     write_model_report(model, folder)
     val = model.meta["training"].get("val")
     if val:
-        f1 = ", ".join(f"{c} {v['f1']:.3f}" for c, v in val["metrics"]["per_class"].items())
-        console.print(f"validation F1: {f1}")
+        f1 = ", ".join(f"{c} {f1_text(v)}" for c, v in val["metrics"]["per_class"].items())
+        console.print(f"validation F1: {f1}", markup=False)
     console.print(f"model in {folder} ({model.meta['training']['fit_seconds']:.1f} s to fit)")
     return 0
 
 
 def _evaluate(args, console: Console) -> int:
     from analysis import check_features, evaluate, load, load_data
+    from analysis.metrics import f1_text
     from analysis.report import write_evaluation_report
 
     model = load(args.model_dir)
@@ -203,8 +346,15 @@ def _evaluate(args, console: Console) -> int:
         args.out or Path(args.model_dir) / f"evaluate-{name}-{args.split}", args.overwrite
     )
     report = write_evaluation_report(model, ev, out, name, seconds, args.trials)
-    f1 = ", ".join(f"{c} {v['f1']:.3f}" for c, v in ev.metrics["per_class"].items())
-    console.print(f"{args.split}: F1 {f1}")
+    f1 = ", ".join(f"{c} {f1_text(v)}" for c, v in ev.metrics["per_class"].items())
+    console.print(f"{args.split}: F1 {f1}", markup=False)
+    absent = ev.metrics.get("absent", [])
+    if absent:
+        console.print(
+            f"note: no sample of the {args.split} split is {', '.join(absent)}: "
+            "its recall and F1 are undefined, not 0",
+            markup=False,
+        )
     counts = ", ".join(f"{k} {v}" for k, v in ev.events["counts"].items())
     console.print(f"events: {counts}")
     console.print(f"report: {report}")
@@ -215,9 +365,8 @@ def _ablation(args, console: Console) -> int:
     from analysis import ablation, load_data
     from analysis.report import write_ablation_report
 
-    if args.folds == 1 or args.folds < 0:
-        raise ConfigError("--folds is 0 (score on --split) or at least 2")
     cfgs = configs(args, console)
+    warn_absent(console, _manifest(args.dataset), "train", "no model can predict it")
     data = load_data(args.dataset)
     out = _out_folder(args.out or Path("reports") / f"{data.info['name']}-ablation", args.overwrite)
     result = ablation(
@@ -242,6 +391,7 @@ def _combos(args, console: Console) -> int:
     from analysis.report import write_combos_report
 
     cfgs = configs(args, console)
+    warn_absent(console, _manifest(args.dataset), "train", "no model can predict it")
     combinations = (
         tuple(sensor_set(s) for s in args.sensors) if args.sensors else PAPER_COMBINATIONS
     )

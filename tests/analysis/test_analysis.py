@@ -39,6 +39,7 @@ from tests.conftest import record_session
 from tests.datasets_sessions import session
 
 FAST = ForestConfig(n_estimators=12, stride=3, seed=3)
+MACRO_F1_FLOOR = 0.97  # measured 1.000 on this dataset; a broken model or split falls well below
 BEST = "imu+tension+tactile+camera_com"
 
 
@@ -114,7 +115,9 @@ def test_majority_filter_is_causal_and_starts_again_each_trial():
 def test_forest_scores_the_simulated_test_split(data, forest):
     ev = evaluate(forest, data, "test")
     assert ev.metrics["samples"] == len(data.split("test"))
-    assert ev.metrics["macro_f1"] > 0.8
+    # the simulated classes are well apart: the forest gets almost every sample right
+    assert ev.metrics["macro_f1"] >= MACRO_F1_FLOOR, ev.metrics["macro_f1"]
+    assert ev.metrics["accuracy"] >= 0.98
     cm = np.array(ev.metrics["confusion"])
     assert cm.sum() == len(ev.y_true) and np.trace(cm) == (ev.y_true == ev.y_pred).sum()
     assert forest.meta["training"]["val"]["split"] == "val"
@@ -239,7 +242,16 @@ def test_ablation_by_folds_scores_every_sensor(data):
     result = ablation(data, {"rf": FAST}, sets, folds=2, seed=0, jobs=1)
     assert result["sensors"] == ["tension", "camera_com"]
     f1 = result["results"]["tension"]["rf"]["per_class"]["failed_grasp"]
-    assert 0 <= f1["f1"] <= 1 and "f1_std" in f1
+    # the table's figure is the mean of each fold fitted and scored on its own
+    from analysis.parallel import fold_data
+
+    folds = []
+    for fold in range(2):
+        part = fold_data(data, ("train", "val"), 2, fold, 0)
+        scored = evaluate(fit(part, "tension", "rf", FAST, jobs=1), part, "val")
+        folds.append(scored.metrics["per_class"]["failed_grasp"]["f1"])
+    assert f1["f1"] == pytest.approx(np.mean(folds), abs=1e-12)
+    assert f1["f1_std"] == pytest.approx(np.std(folds, ddof=1), abs=1e-12)
 
 
 def test_a_missing_split_is_named(data):
@@ -250,7 +262,7 @@ def test_a_missing_split_is_named(data):
 
 
 def test_lstm_trains_saves_and_repeats(tmp_path, data):
-    pytest.importorskip("torch", reason="the LSTM needs the lstm extra: pip install -e '.[lstm]'")
+    # no skip: scripts/test.sh installs the lstm extra, so a missing torch is a failure
     config = LSTMConfig(hidden=8, epochs=2, subsample=6, batch=128, seed=4, device="cpu")
     a = fit(data, "imu+tension", "lstm", config, jobs=1)
     b = fit(data, "imu+tension", "lstm", config, jobs=1, validate=False)
@@ -264,14 +276,29 @@ def test_lstm_trains_saves_and_repeats(tmp_path, data):
 
 
 @pytest.fixture(scope="module")
-def plant_dataset_dir(tmp_path_factory):
-    """Built by session: the shared sessions to train on, two more for test and plant."""
-    base = tmp_path_factory.getbasetemp()
+def extra_sessions(tmp_path_factory):
+    """Two more labelled sessions, for test and plant: trials no training split holds."""
     extra = {}
     for split, seed in (("test", 12), ("plant", 13)):
         path = record_session(tmp_path_factory.mktemp(split), "pick", 2, seed).session.path
         label_session(path)
         extra[split] = [path]
+    return extra
+
+
+@pytest.fixture(scope="module")
+def plant_only_dir(tmp_path_factory, extra_sessions):
+    """A dataset of the plant session's trials alone, for `combos --plant`."""
+    out = tmp_path_factory.mktemp("plant-only") / "plants"
+    build_dataset(out, by_session={"train": extra_sessions["plant"]}, config=BuildConfig(workers=1))
+    return out
+
+
+@pytest.fixture(scope="module")
+def plant_dataset_dir(tmp_path_factory, extra_sessions):
+    """Built by session: the shared sessions to train on, two more for test and plant."""
+    base = tmp_path_factory.getbasetemp()
+    extra = extra_sessions
     out = tmp_path_factory.mktemp("plant") / "ds-plant"
     by_session = {"train": [session(base, "slip"), session(base, "pick")], **extra}
     build_dataset(out, by_session=by_session, config=BuildConfig(workers=1))
@@ -296,9 +323,18 @@ def test_combos_use_the_datasets_own_plant_split(tmp_path, plant_dataset_dir, da
     assert "has a plant split of its own" in capsys.readouterr().out
 
 
-def test_combos_command_with_a_plant_dataset(tmp_path, dataset_dir, capsys):
-    out = tmp_path / "combos"
+def test_a_plant_dataset_that_shares_trials_with_the_training_data_is_refused(
+    tmp_path, dataset_dir, capsys
+):
     args = ["analyze", "combos", "--dataset", str(dataset_dir), "--plant", str(dataset_dir)]
+    assert main([*args, "--model", "rf", "--sensors", "imu", "--out", str(tmp_path / "c")]) == 2
+    out = capsys.readouterr().out
+    assert "shares 8 trial(s) with ds" in out and "trials the models never saw" in out
+
+
+def test_combos_command_with_a_plant_dataset(tmp_path, dataset_dir, plant_only_dir, capsys):
+    out = tmp_path / "combos"
+    args = ["analyze", "combos", "--dataset", str(dataset_dir), "--plant", str(plant_only_dir)]
     args += ["--sensors", "imu+tension", "--model", "rf", "--trees", "6", "--stride", "5"]
     args += ["--jobs", "1", "--trials", "1", "--out", str(out)]
     assert main(args) == 0
