@@ -16,11 +16,12 @@ calling thread and closes the rig into its safe states however it ends.
 import os
 import secrets
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
 
 from acquisition import Session, SessionRecord, create_session, open_session
+from acquisition.integrity import last_recorded_ns
 from acquisition.provenance import git_commit, versions
 from acquisition.record import ProtocolOrigin
 from acquisition.recovery import RecoveredTrial, recover_trials
@@ -32,9 +33,11 @@ from protocols.runner import Observer, TrialRunner
 from protocols.schedule import Schedule, build_schedule, seed_streams
 from rig.assembly import Rig
 from rig.config import RigConfig, RigFile, read_rig
-from rig.errors import ConfigError
+from rig.errors import ConfigError, RecordingError
 from rig.factory import build_rig, draw_specimens
-from rig.interfaces import SimulatedPerson
+from rig.folders import read_only
+from rig.interfaces import SimulatedPerson, Stream
+from rig.logs import log_file
 
 __all__ = [
     "NeedsPersonError",
@@ -60,6 +63,8 @@ class WireSimulators(Protocol):
     operator: SimulatedPerson
 
     def rig_config(self) -> RigConfig: ...
+
+    def truth_stream(self, clock: Any) -> Stream: ...
 
 
 class NeedsPersonError(ConfigError):
@@ -102,12 +107,17 @@ class SessionRun:
 
     @contextmanager
     def connected(self):
-        """Connect the rig for the block; close it into its safe states however it ends."""
-        self.rig.connect()
-        try:
-            yield self
-        finally:
-            self.close_problems = self.rig.close()
+        """Connect the rig for the block; close it into its safe states however it ends.
+
+        What the drivers log meanwhile (the xArm SDK's chatter included) goes to the
+        session's `session.log`.
+        """
+        with log_file(self.session.path):
+            self.rig.connect()
+            try:
+                yield self
+            finally:
+                self.close_problems = self.rig.close()
 
     def close(self) -> None:
         """Let go of the session (another `rig run --resume` may take it)."""
@@ -173,7 +183,7 @@ def start_session(
         hardware = "wire-level simulators (fake xArm, pty board)"
     schedule = build_schedule(config, registered.name, n, seed, _records(specimens))
     realtime = _paced(realtime, console, config)
-    built = build_rig(config, seed, specimens, realtime=realtime, person=person)
+    built = _with_truth(build_rig(config, seed, specimens, realtime=realtime, person=person), wire)
     operator = _operator(registered, built, console)
     record = SessionRecord(
         protocol=registered.name,
@@ -215,6 +225,12 @@ def resume_session(
     exit_stack = ExitStack()
     session = exit_stack.enter_context(open_session(Path(path)).locked())
     try:
+        problem = read_only(session.path)
+        if problem:
+            raise ConfigError(
+                f"{session.path} cannot be resumed: {problem}; a resume writes new trial "
+                "files and journal lines into the session folder"
+            )
         record = session.record
         registered = get_protocol(record.protocol)
         config, person = recorded_rig(session), None
@@ -231,20 +247,38 @@ def resume_session(
                 "the versions it was recorded with"
             )
         realtime = _paced(realtime, console, config)
-        built = build_rig(config, record.seed, specimens, realtime=realtime, person=person)
+        start_ns = resumed_clock_ns(session)
+        built = _with_truth(
+            build_rig(
+                config,
+                record.seed,
+                specimens,
+                realtime=realtime,
+                person=person,
+                clock_start_ns=start_ns,
+            ),
+            wire,
+        )
         operator = _operator(registered, built, console)
-        plan = plan_resume(session, record.n)
+        plan = plan_resume(session, record.n, config.qa.min_free_disk_mb)
         plan.problems.extend(_version_notes(record, registered))
         if plan.trials:
-            session.journal.append(
-                "session_resumed",
-                trials=plan.trials,
-                standing=plan.good,
-                recovered=plan.recovered,
-                pid=os.getpid(),
-                versions=versions(),
-                git_commit=git_commit(),
-            )
+            try:
+                session.journal.append(
+                    "session_resumed",
+                    trials=plan.trials,
+                    standing=plan.good,
+                    recovered=plan.recovered,
+                    clock_start_ns=start_ns,
+                    pid=os.getpid(),
+                    versions=versions(),
+                    git_commit=git_commit(),
+                )
+            except OSError as e:
+                raise RecordingError(
+                    f"cannot write the journal of {session.path} ({e.strerror or e}): "
+                    "free some space or fix its permissions, then resume the session"
+                ) from None
         runner = TrialRunner(built, registered, schedule, session, operator, trials=plan.trials)
     except BaseException:
         exit_stack.close()
@@ -256,6 +290,20 @@ def recover_session(path: str | Path) -> list[RecoveredTrial]:
     """Rebuild a readable file from every trial a crash left as `.partial` (kept as it was)."""
     with open_session(Path(path)).locked() as session:
         return recover_trials(session)
+
+
+RESUME_GAP_NS = 1_000_000_000
+
+
+def resumed_clock_ns(session: Session) -> int:
+    """Where a resumed session's clock starts: a whole second at least 1 s after its last
+    recorded message, so that its new trials never overlap the old ones on the session
+    clock. A session with nothing recorded starts at 0, as a new one does.
+    """
+    last = last_recorded_ns(session)
+    if last <= 0:
+        return 0
+    return -(-(last + RESUME_GAP_NS) // RESUME_GAP_NS) * RESUME_GAP_NS
 
 
 def recorded_rig(session: Session) -> RigConfig:
@@ -277,6 +325,13 @@ def session_specimens(config: RigConfig, seed: int, n: int) -> list[Any] | None:
 
 
 # --- helpers ---------------------------------------------------------------------------
+
+
+def _with_truth(rig: Rig, wire: WireSimulators | None) -> Rig:
+    """A rig of real drivers on wire-level simulators records their world's truth too."""
+    if wire is None:
+        return rig
+    return replace(rig, extra_streams=(*rig.extra_streams, wire.truth_stream(rig.clock)))
 
 
 def _rig_file(rig: RigConfig | RigFile | str | Path | None, simulate: bool) -> RigFile:

@@ -1,15 +1,19 @@
-"""The session clock of a real rig: the host's monotonic clock, zeroed at session start."""
+"""The session clock of a real rig: the host's monotonic clock, zeroed at session start.
+
+A resumed session's clock starts where its recordings ended (`start_ns`), so that the
+trials it adds come after every earlier one on the session clock.
+"""
 
 import time
 
 
 class MonotonicClock:
-    """Integer nanoseconds since the clock was made, from `time.monotonic_ns()`."""
+    """Nanoseconds since the clock was made, plus `start_ns`, from `time.monotonic_ns()`."""
 
     runs_by_itself = True
 
-    def __init__(self) -> None:
-        self._origin = time.monotonic_ns()
+    def __init__(self, start_ns: int = 0) -> None:
+        self._origin = time.monotonic_ns() - start_ns
 
     def now_ns(self) -> int:
         return time.monotonic_ns() - self._origin

@@ -57,6 +57,13 @@ class Command:
             self.name, help=self.help, description=self.description or self.help, usage=self.usage
         )
         if chosen:
+            parser.add_argument(
+                "-v",
+                "--verbose",
+                action="store_true",
+                default=argparse.SUPPRESS,
+                help="show the log (the drivers' too); also `rig -v COMMAND`",
+            )
             self.arguments(parser)
             parser.set_defaults(handler=self.run)
 

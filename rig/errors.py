@@ -13,7 +13,10 @@ class NotConnectedError(RigError):
     """A device was used before `connect()` or after `close()`."""
 
     def __init__(self, device: str) -> None:
-        super().__init__(f"{device} is not connected: call connect() first (or use it in a `with`)")
+        super().__init__(
+            f"{device} is not connected; it has to connect before it is used "
+            "(`rig check` shows what each device answers)"
+        )
         self.device = device
 
 

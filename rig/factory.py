@@ -13,14 +13,16 @@ def build_rig(
     specimens=None,
     realtime: bool = False,
     person: SimulatedPerson | None = None,
+    clock_start_ns: int = 0,
 ) -> Rig:
     """Make (not connect) the devices the rig file names.
 
     The simulated rig is all-or-nothing: its devices share one world. `person` is the
     simulated operator of the wire-level simulators, whose world is outside the rig.
+    `clock_start_ns` is where the session clock starts (a resumed session's goes on).
     """
     if config.is_simulated:
-        return _build_sim(config, seed, specimens or [], realtime)
+        return _build_sim(config, seed, specimens or [], realtime, clock_start_ns)
     kinds = {
         "arm": config.arm.kind,
         "board": config.board.kind,
@@ -35,16 +37,16 @@ def build_rig(
             f"{', '.join(sim)} {'is' if len(sim) == 1 else 'are'} simulated but the rest of the "
             "rig is real; simulated devices share one world, so use them all or none"
         )
-    return _build_real(config, person)
+    return _build_real(config, person, clock_start_ns)
 
 
-def _build_real(config: RigConfig, person: SimulatedPerson | None) -> Rig:
+def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_ns: int = 0) -> Rig:
     from rig.board import ArduinoBoard
     from rig.camera import OpenCVCamera
     from rig.clock import MonotonicClock
     from rig.xarm import XArm, XArmOutput
 
-    clock = MonotonicClock()
+    clock = MonotonicClock(clock_start_ns)
     a = config.arm
     arm = XArm(
         a.ip,
@@ -110,7 +112,7 @@ def _build_loadcell(config: RigConfig, board, clock):
     raise ConfigError(f"loadcell.kind {cfg.kind!r} has no real backend")
 
 
-def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool) -> Rig:
+def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool, start_ns: int = 0) -> Rig:
     from rig.sim.physics.operator import SimOperator
     from rig.sim.physics.world import SimWorld
     from rig.sim.twins.arm import SimArm
@@ -121,7 +123,7 @@ def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool) -> Rig:
     from rig.sim.twins.outputs import SimMagnet, SimValve
     from rig.sim.twins.truth import SimTruthStream
 
-    world = SimWorld(config, seed)
+    world = SimWorld(config, seed, start_ns)
     arm = SimArm(world, motion_check(config.workspace.to_workspace()))
     board = SimSensorBoard(world, config.board.rate_hz, config.board.clock_drift_ppm)
     loadcell = SimLoadCell(world, config.loadcell.rate_hz, config.loadcell.noise_n)

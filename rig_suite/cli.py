@@ -2,10 +2,13 @@
 
 A subcommand's handler returns its exit code; a `RigError` (every error the suite
 raises on purpose: a bad option, a rig file with problems, a session that cannot be
-resumed) becomes one line, `error: ...`, and exit code 2.
+resumed) becomes one line, `error: ...`, and exit code 2; so does a bad argument. An
+`OSError` the command did not foresee (the disk filled, a permission changed while it
+ran) is a fault at run time: one line naming the file, exit code 1.
 """
 
 import argparse
+import errno
 import sys
 
 from rich.console import Console
@@ -20,6 +23,7 @@ from rig.commands import COMMANDS as RIG_COMMANDS
 from rig.errors import OutputExistsError, RigError
 
 EXIT_USAGE = 2
+EXIT_FAULT = 1
 # in the order `rig --help` lists them: what a session goes through
 COMMANDS: tuple[Command, ...] = (
     *PROTOCOLS_COMMANDS,
@@ -33,13 +37,25 @@ COMMANDS: tuple[Command, ...] = (
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = parser_for(argv)
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as e:
+        Console(highlight=False, stderr=True).print(str(e), markup=False, soft_wrap=True)
+        return EXIT_USAGE
     console = Console(highlight=False)
     if not hasattr(args, "handler"):
         parser.print_help()
         return EXIT_USAGE
+    from rig.logs import quiet, show_on
+
+    quiet()
+    if getattr(args, "verbose", False):
+        show_on(console)
     try:
         return args.handler(args, console) or 0
+    except OSError as e:
+        console.print(f"[bold red]error:[/] {escape(_os_error(e))}", soft_wrap=True)
+        return EXIT_FAULT
     except OutputExistsError as e:  # every command that makes a folder takes these two
         console.print(
             f"[bold red]error:[/] {escape(str(e))}: choose another --out, or pass --overwrite",
@@ -51,10 +67,36 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
 
 
+class UsageError(Exception):
+    """A command line argparse refused, as one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a bad argument is one line that says where the help is."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise UsageError(f"{self.prog}: error: {message} (see `{self.prog} --help`)")
+
+
+def _os_error(e: OSError) -> str:
+    where = f"{e.filename}: " if e.filename else ""
+    what = e.strerror or str(e)
+    hint = {
+        errno.ENOSPC: "free some space and try again",
+        errno.EDQUOT: "free some space and try again",
+        errno.EACCES: "check the permissions of that file or folder",
+        errno.EPERM: "check the permissions of that file or folder",
+        errno.EROFS: "its file system is read-only: choose another place",
+        errno.ENOENT: "check the path",
+    }.get(e.errno, "check the file or folder it names")
+    return f"{where}{what}; {hint}"
+
+
 def parser_for(argv: list[str]) -> argparse.ArgumentParser:
     """The `rig` parser, with the arguments of the subcommand `argv` names built."""
-    parser = argparse.ArgumentParser(
-        prog="rig", description="Run, record, label and analyse grasp trials."
+    parser = _Parser(prog="rig", description="Run, record, label and analyse grasp trials.")
+    parser.add_argument(
+        "-v", "--verbose", action="store_true", help="show the log (the drivers' too)"
     )
     commands = parser.add_subparsers(title="commands", metavar="COMMAND")
     chosen = next((a for a in argv if not a.startswith("-")), None)

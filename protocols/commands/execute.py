@@ -41,11 +41,11 @@ def execute(run: SessionRun, console: Console, interactive: bool) -> int:
         console.print(summary_table(runner.results))
     resume = f"rig run --resume {session.path}"
     if isinstance(error, RunStopped | RunFault):
-        console.print(f"session: {session.path}")
+        console.print(f"session: {session.path}", markup=False)
         if isinstance(error, RunStopped):
             console.print(
                 f"[yellow]stopped:[/] {escape(str(error))}; the arm is stopped and the outputs "
-                f"are safe. Trials recorded so far are in {session.path}.",
+                f"are safe. Trials recorded so far are in {escape(str(session.path))}.",
                 soft_wrap=True,
             )
         else:
@@ -57,7 +57,7 @@ def execute(run: SessionRun, console: Console, interactive: bool) -> int:
                 + ".",
                 soft_wrap=True,
             )
-        console.print(f"To go on: {resume}", soft_wrap=True)
+        console.print(f"To go on: {resume}", soft_wrap=True, markup=False)
         return EXIT_STOPPED if isinstance(error, RunStopped) else EXIT_FAULT
     if error is not None:
         raise error
@@ -65,10 +65,10 @@ def execute(run: SessionRun, console: Console, interactive: bool) -> int:
     if failed:
         console.print(
             f"[yellow]QA:[/] trial {', '.join(map(str, failed))} failed the quality gate; "
-            f"`{resume}` runs {'it' if len(failed) == 1 else 'them'} again",
+            f"`{escape(resume)}` runs {'it' if len(failed) == 1 else 'them'} again",
             soft_wrap=True,
         )
-    console.print(f"session: {session.path}")
+    console.print(f"session: {session.path}", markup=False)
     return 0
 
 

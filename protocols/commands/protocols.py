@@ -17,8 +17,8 @@ def _list(args: argparse.Namespace, console: Console) -> int:
 
     registry = load_registry()
     for p in registry.protocols.values():
-        console.print(f"[bold]{p.name:<6}[/] {escape(p.spec.summary)}")
-        console.print(f"       [dim]{p.distribution} {p.version}, {p.entry_point}[/]")
+        console.print(f"[bold]{escape(f'{p.name:<6}')}[/] {escape(p.spec.summary)}")
+        console.print(f"       [dim]{escape(f'{p.distribution} {p.version}, {p.entry_point}')}[/]")
     for problem in registry.problems:
         console.print(f"[yellow]warning:[/] {escape(problem)}", soft_wrap=True)
     if not registry.protocols:

@@ -81,37 +81,52 @@ def _run(args: argparse.Namespace, console: Console) -> int:
         )
     if args.n < 1:
         raise ConfigError(f"--n must be at least 1, got {args.n}")
-    if args.seed is not None and args.seed < 0:
-        raise ConfigError(f"--seed is a whole number of 0 or more, not {args.seed}")
+    if args.seed is not None and not 0 <= args.seed < 2**63:
+        raise ConfigError(f"--seed is a whole number from 0 to 2**63 - 1, not {args.seed}")
+    if args.sim and args.wire_sim:
+        raise ConfigError("--sim and --wire-sim are two different simulations: give one")
+    from acquisition.session import check_sessions_folder
+    from protocols.registry import get_protocol
     from protocols.sessions import new_seed, plan_session, session_specimens, start_session
     from rig.config import BUILTIN_SIM_RIG, read_rig
     from rig.factory import wire_simulators
 
+    if not args.dry_run:
+        check_sessions_folder(args.out)
     rig_file = read_rig(args.rig)
     if args.sim:
         rig_file = rig_file.simulated()
     seed = args.seed if args.seed is not None else new_seed()
+    get_protocol(args.protocol)  # an unknown protocol is one line before anything starts
     if args.wire_sim:
-        console.print(
-            f"rig: {rig_file.source}, every real driver against its simulator (--wire-sim): "
-            "fake xArm controller on 127.0.0.2, sensor board on a pty, camera from a video file"
+        limits = (
+            "the built-in simulated rig's limits"
+            if rig_file.source == BUILTIN_SIM_RIG
+            else f"the limits of {rig_file.source}"
         )
-        specimens = session_specimens(rig_file.config.simulated(), seed, args.n)
-        with wire_simulators(rig_file.config, seed, specimens) as sims:
-            run = _start(start_session, args, rig_file, seed, interactive, wire=sims)
-            console.print(f"session: {run.session.path}  seed {seed}")
-            return execute(run, console, interactive)
-    if rig_file.source == BUILTIN_SIM_RIG:
+        console.print(
+            f"rig: every real driver against its simulator (--wire-sim), with {limits}: fake "
+            "xArm controller on 127.0.0.2, sensor board on a pty, camera from a video file",
+            markup=False,
+        )
+    elif rig_file.source == BUILTIN_SIM_RIG:
         console.print("rig: the built-in simulated rig (no --rig given)")
     else:
-        console.print(f"rig: {rig_file.source}{' with every device simulated' if args.sim else ''}")
+        sim = " with every device simulated" if args.sim else ""
+        console.print(f"rig: {rig_file.source}{sim}", markup=False)
     if args.dry_run:
         schedule = plan_session(args.protocol, args.n, rig_file, seed)
         console.print(schedule_table(schedule, args.protocol))
         console.print("dry run: every trial is inside the workspace and speed caps; nothing moved")
         return 0
+    if args.wire_sim:
+        specimens = session_specimens(rig_file.config.simulated(), seed, args.n)
+        with wire_simulators(rig_file.config, seed, specimens) as sims:
+            run = _start(start_session, args, rig_file, seed, interactive, wire=sims)
+            console.print(f"session: {run.session.path}  seed {seed}", markup=False)
+            return execute(run, console, interactive)
     run = _start(start_session, args, rig_file, seed, interactive)
-    console.print(f"session: {run.session.path}  seed {seed}")
+    console.print(f"session: {run.session.path}  seed {seed}", markup=False)
     return execute(run, console, interactive)
 
 
@@ -165,19 +180,22 @@ def _go_on(run, console: Console, interactive: bool, execute) -> int:
         kept = name.removesuffix(".mcap.partial")
         console.print(
             f"{name}: crashed mid-trial; kept as it is, recovered beside it as "
-            f"{kept}.recovered.mcap (status crashed)"
+            f"{kept}.recovered.mcap (status crashed)",
+            markup=False,
         )
     for problem in plan.problems:
         console.print(f"[yellow]warning:[/] {escape(problem)}", soft_wrap=True)
     if not run.remaining:
         console.print(
             f"nothing to resume: all {record.n} trials of {run.session.path} are recorded "
-            "and passed QA"
+            "and passed QA",
+            markup=False,
         )
         return 0
     console.print(
         f"resuming {run.session.path}: trial {', '.join(map(str, run.remaining))} of "
-        f"{record.n} still to run (seed {record.seed})"
+        f"{record.n} still to run (seed {record.seed})",
+        markup=False,
     )
     return execute(run, console, interactive)
 

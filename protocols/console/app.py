@@ -12,6 +12,7 @@ import time
 from collections import Counter, deque
 
 from rich.markup import escape
+from textual import events
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
@@ -89,7 +90,29 @@ class OperatorConsole(App):
     #stop { width: 1fr; }
     .notebar { height: 3; display: none; }
     #keys { height: 2; color: $text-muted; }
+    /* a small terminal (80x24): no borders, two rows a trace, one-line buttons */
+    Screen.-compact #top { height: 7; }
+    Screen.-compact .panel { border: none; padding: 0 1 0 0; }
+    Screen.-compact #trial { width: 3fr; }
+    Screen.-compact #streams { width: 3fr; }
+    Screen.-compact #session { width: 2fr; }
+    Screen.-compact .trace { height: 2; }
+    Screen.-compact .trace-label { width: 17; }
+    Screen.-compact #prompt { height: 2; border: none; padding: 0; }
+    Screen.-compact #prompt.alert { border: none; background: $error 40%; }
+    Screen.-compact #buttons { height: 1; }
+    Screen.-compact #buttons Button { height: 1; border: none; min-width: 0; width: 1fr; }
+    Screen.-compact #keys { display: none; }
     """
+    # the full layout needs this many rows and columns; below either it goes compact
+    FULL_SIZE = (120, 34)
+    BUTTONS = {  # id: (label, label when compact)
+        "release": ("RELEASE  (space / r)", "RELEASE space"),
+        "stop": ("STOP  (s / Esc)", "STOP s/Esc"),
+        "pause": ("pause (p)", "pause p"),
+        "mark": ("mark (m)", "mark m"),
+        "tomato": ("new tomato (t)", "tomato t"),
+    }
     BINDINGS = [
         Binding("space", "release", "RELEASE"),
         Binding("r", "release", "release", show=False),
@@ -154,11 +177,9 @@ class OperatorConsole(App):
                     yield TracePlot(COLOURS[name], id=f"plot-{name}")
         yield Static(id="prompt")
         with Horizontal(id="buttons"):
-            yield _Button("RELEASE  (space / r)", id="release", variant="error")
-            yield _Button("STOP  (s / Esc)", id="stop", variant="warning")
-            yield _Button("pause (p)", id="pause")
-            yield _Button("mark (m)", id="mark")
-            yield _Button("new tomato (t)", id="tomato")
+            variants = {"release": "error", "stop": "warning"}
+            for key, (label, _short) in self.BUTTONS.items():
+                yield _Button(label, id=key, variant=variants.get(key, "default"))
         yield NoteBar(
             "note: 1 = slip seen, 2 = tomato damaged, or type it; Enter saves, Esc cancels",
             id="markbar",
@@ -179,6 +200,7 @@ class OperatorConsole(App):
         self._prompt_box = self.query_one("#prompt", Static)
         self._detach = self.traces.attach(self.rig.streams)
         self.set_interval(1 / REDRAW_HZ, self._redraw)
+        self._fit(self.size)
         self._worker.start()
         self._redraw()
 
@@ -316,7 +338,7 @@ class OperatorConsole(App):
     def _say(self, text: str, severity: str = "information") -> None:
         self.message = text
         if severity != "information":  # a toast costs a layout pass: only for what matters
-            self.notify(text, severity=severity, timeout=4)
+            self.notify(text, severity=severity, timeout=4, markup=False)
 
     def _show_prompt(self) -> None:
         box = self._prompt_box
@@ -340,7 +362,7 @@ class OperatorConsole(App):
             text = "pausing after this trial ([b]p[/] cancels)"
         else:
             alert = False
-            text = self.message
+            text = escape(self.message)
         if box.has_class("alert") != alert:
             box.set_class(alert, "alert")
         if text != self._prompt_text:
@@ -402,6 +424,18 @@ class OperatorConsole(App):
         self._quitting = True
         self.runner.request_stop(reason)
         self._say(f"{reason}: stopping safely, then quitting", "warning")
+
+    def on_resize(self, event: events.Resize) -> None:
+        self._fit(event.size)
+
+    def _fit(self, size) -> None:
+        """The compact layout below FULL_SIZE: every trace and label stays on screen."""
+        width, height = size
+        compact = width < self.FULL_SIZE[0] or height < self.FULL_SIZE[1]
+        if self.screen.has_class("-compact") != compact:
+            self.screen.set_class(compact, "-compact")
+            for key, (label, short) in self.BUTTONS.items():
+                self.query_one(f"#{key}", Button).label = short if compact else label
 
     def _leave(self) -> None:
         self._leaving = True

@@ -74,7 +74,7 @@ def session_panel(
     disk = "?" if free_bytes is None else f"{free_bytes / 1e9:.1f} GB free"
     table.add_row("disk", disk)
     table.add_row("screen", f"{redraw_hz:.1f} redraws/s")
-    table.add_row("last", message)
+    table.add_row("last", Text(message))  # the runner's words: config keys in brackets
     return table
 
 

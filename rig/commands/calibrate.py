@@ -33,7 +33,17 @@ def _calibrate_command(args: argparse.Namespace, console: Console) -> int:
     from rig.config import load_rig
     from rig.factory import build_rig, wire_simulators
 
+    if not 0 < args.seconds <= 600:
+        raise ConfigError(
+            f"--seconds is how long to average, above 0 and at most 600, not {args.seconds:g}"
+        )
+    if args.write and args.rig is None:
+        raise ConfigError("--write needs --rig FILE: the built-in rig file is not yours")
     config, source = load_rig(args.rig)
+    if args.write:
+        from rig.folders import check_writable
+
+        check_writable(Path(args.rig).parent, "the rig file's folder")
     if args.wire_sim:
         with wire_simulators(config, seed=0) as sims:
             rig = build_rig(sims.rig_config(), seed=0)
@@ -52,7 +62,9 @@ def _calibrate_command(args: argparse.Namespace, console: Console) -> int:
         if args.rig is None:
             raise ConfigError("--write needs --rig FILE: the built-in rig file is not yours")
         backup = write_calibration(Path(args.rig), text)
-        console.print(f"written into {args.rig} (the previous file is kept as {backup.name})")
+        console.print(
+            f"written into {args.rig} (the previous file is kept as {backup.name})", markup=False
+        )
     return 0
 
 

@@ -5,6 +5,7 @@ import time
 from pathlib import Path
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from rig.commandline import Command
@@ -36,16 +37,18 @@ def _check_command(args: argparse.Namespace, console: Console) -> int:
 
     config, source = load_rig(args.rig)
     if not args.wire_sim:
-        console.print(f"rig: {source}")
+        console.print(f"rig: {source}", markup=False)
         return _check(build_rig(config, seed=0), config, console)
-    console.print(f"rig: {source}, every real driver against its simulator (--wire-sim)")
+    console.print(
+        f"rig: {source}, every real driver against its simulator (--wire-sim)", markup=False
+    )
     with wire_simulators(config, seed=0) as sims:
         wired = sims.rig_config()
         return _check(build_rig(wired, seed=0), wired, console)
 
 
 def _check(rig, config, console: Console) -> int:
-    table = Table(title=f"rig check: {config.name}")
+    table = Table(title=escape(f"rig check: {config.name}"))
     for col in ("device", "kind", "status", "found / what to do"):
         table.add_column(col, overflow="fold")
     kinds = {
@@ -62,13 +65,14 @@ def _check(rig, config, console: Console) -> int:
         try:
             device.connect()
             connected.append(device)
-            table.add_row(name, kinds[name], "[green]ok[/]", _describe(rig, name, device))
+            table.add_row(name, kinds[name], "[green]ok[/]", escape(_describe(rig, name, device)))
         except (RigError, OSError) as e:
             failed += 1
-            table.add_row(name, kinds[name], "[red]failed[/]", f"{e}\n→ {HINTS[name]}")
-    for problem in rig.close():
-        console.print(f"[yellow]warning:[/] {problem}")
+            table.add_row(name, kinds[name], "[red]failed[/]", escape(f"{e}\n→ {HINTS[name]}"))
+    problems = rig.close()
     console.print(table)
+    for problem in problems:  # after the table, which says why a device did not answer
+        console.print(f"[yellow]warning:[/] {escape(problem)}", soft_wrap=True)
     if failed:
         console.print(f"{failed} device{'s' * (failed != 1)} failed: fix them before `rig run`")
         return 1

@@ -1,6 +1,10 @@
 """The few things we do with xarm-python-sdk itself: open it lazily, and check its return codes."""
 
+import contextlib
+import io
+import logging
 import socket
+import sys
 from collections.abc import Callable
 
 from rig.xarm.errors import XArmError, controller_error, sdk_error
@@ -9,6 +13,53 @@ from rig.xarm.errors import XArmError, controller_error, sdk_error
 # warning is still latched (an E-stop still pressed). The error check that follows the
 # start-up sequence says which, with its own hint, so these two do not fail on their own.
 LATCHED = (0, 1, 2)
+
+
+SDK_LOGGER = "rig.xarm.sdk"
+_routed = False
+
+
+def route_sdk_output() -> None:
+    """Send everything the SDK prints or logs to the `rig.xarm.sdk` logger; import it.
+
+    The SDK prints its version when imported, logs through handlers of its own on stdout
+    (a hundred "xArm is not connected" lines when the arm is not there) and prints a
+    line on connecting: all of it would land in a table or through a progress bar. Its
+    handlers are replaced by one that hands each record to our logger, and its modules'
+    `print` is pointed there too; the session's log file and `-v` decide where it goes.
+    Idempotent; the first call imports the SDK.
+    """
+    global _routed
+    if _routed:
+        return
+    target = logging.getLogger(SDK_LOGGER)
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        import xarm.wrapper  # noqa: F401 - its import prints the SDK version
+        from xarm.core.utils import log
+    for line in printed.getvalue().splitlines():
+        target.info(line)
+
+    class _Forward(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            target.handle(record)
+
+    for sdk_logger in (log.Logger.logger, logging.getLogger("origin.print")):
+        for handler in list(sdk_logger.handlers):
+            sdk_logger.removeHandler(handler)
+        sdk_logger.addHandler(_Forward())
+        sdk_logger.propagate = False
+
+    def _print(*args, sep=" ", end="\n", file=None, flush=False) -> None:
+        if file not in (None, sys.stdout):
+            print(*args, sep=sep, end=end, file=file, flush=flush)
+        else:
+            target.info(sep.join(map(str, args)))
+
+    for name, module in list(sys.modules.items()):
+        if name == "xarm" or name.startswith("xarm."):
+            module.print = _print  # shadows the builtin for that module only
+    _routed = True
 
 
 def open_sdk(ip: str):
@@ -21,6 +72,7 @@ def open_sdk(ip: str):
     explicitly; a report socket it reopens later sets the default again, which we cannot
     prevent without patching it).
     """
+    route_sdk_output()
     from xarm.wrapper import XArmAPI
 
     # forbid_uds: otherwise the SDK silently talks to /tmp/xarmcontroller_uds_502 whenever
@@ -46,6 +98,7 @@ def open_sdk(ip: str):
 
 
 def sdk_version() -> str:
+    route_sdk_output()
     from xarm.version import __version__
 
     return __version__

@@ -11,6 +11,7 @@ from acquisition import open_trial
 from protocols import PersonAtConsole, RunStopped, start_session
 from protocols.commands.run import console_wanted
 from protocols.console import OperatorConsole
+from protocols.console.live import TRACES
 from rig.errors import ConfigError
 from tests.quickrig import FakeTimedOutput, quick_run
 
@@ -291,3 +292,50 @@ def test_headless_runs_that_need_a_person_are_refused_on_the_real_rig(tmp_path):
     prepared = start_session("pick", 1, rig=lab, seed=1, out=tmp_path / "out", console=True)
     assert prepared.runner.interactive and (tmp_path / "out").exists()
     prepared.close()
+
+
+def test_at_80_by_24_every_trace_and_label_is_on_screen(tmp_path):
+    """The smallest terminal a person may have: five traces, readable labels and keys."""
+    prepared = quick_run(tmp_path, "pick", n=1, seed=3)
+    seen = {}
+
+    async def scenario(app, pilot):
+        await until(lambda: app.traces.snapshot()["tension"])  # the traces have values
+        await pilot.pause()
+        screen = app.screen.region
+        for name, (label, _unit) in TRACES.items():
+            plot, text = app.query_one(f"#plot-{name}"), app.query_one(f"#label-{name}")
+            seen[name] = (
+                screen.contains_region(plot.region),
+                plot.region.height,
+                plot.region.width,
+            )
+            seen[f"label-{name}"] = text.region.width >= len(label) and screen.contains_region(
+                text.region
+            )
+        for key, (_label, short) in app.BUTTONS.items():
+            button = app.query_one(f"#{key}")
+            seen[key] = screen.contains_region(button.region) and button.region.width >= len(short)
+            seen[f"{key} label"] = str(button.label)
+        app.stop_runner("test over")
+
+    app = OperatorConsole(prepared.runner)
+
+    async def main():
+        async with app.run_test(size=(80, 24)) as pilot:
+            await scenario(app, pilot)
+            await until(lambda: not app._worker.is_alive())
+
+    prepared.rig.connect()
+    try:
+        asyncio.run(main())
+    finally:
+        app.stop_runner("test over")
+        prepared.rig.close()
+        prepared.close()
+    for name in TRACES:
+        on_screen, height, width = seen[name]
+        assert on_screen and height >= 2 and width >= 40, (name, seen[name])
+        assert seen[f"label-{name}"], name
+    for key, (_label, short) in OperatorConsole.BUTTONS.items():
+        assert seen[key] and seen[f"{key} label"] == short, key

@@ -93,6 +93,20 @@ def test_kill_minus_9_in_trial_3_of_5_then_resume_ends_with_5_good_trials(
     expected = open_trial(pick_session.session.trial_files()[2]).metadata["outcome"]["result"]
     assert open_trial(session.path / "trial-0003.r2.mcap").metadata["outcome"]["result"] == expected
 
+    # the resumed run's session clock goes on after everything recorded before it
+    def stats(name):
+        return open_trial(session.path / name).summary.statistics
+
+    before_resume = max(
+        stats(n).message_end_time
+        for n in ("trial-0001.mcap", "trial-0002.mcap", "trial-0003.recovered.mcap")
+    )
+    new = [stats(n) for n in ("trial-0003.r2.mcap", "trial-0004.mcap", "trial-0005.mcap")]
+    assert min(s.message_start_time for s in new) > before_resume
+    resumed = next(e for e in journal if e["kind"] == "session_resumed")
+    assert before_resume + 1e9 <= resumed["clock_start_ns"] <= before_resume + 2e9
+    assert resumed["clock_start_ns"] <= new[0].message_start_time
+
     capsys.readouterr()
     assert main(["inspect", str(session.path)]) == 0
     shown = capsys.readouterr().out

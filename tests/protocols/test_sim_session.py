@@ -116,7 +116,8 @@ def test_pick_sessions_end_mostly_in_successful_picks(pick_session):
 
 def test_slip_precedes_failure_and_arises_when_tension_exceeds_capacity(slip_session):
     """Failure is physics: the fruit slid first, and tension reached the grip's capacity."""
-    for f in slip_session.session.trial_files():
+    files, checked = slip_session.session.trial_files(), 0
+    for f in files:
         trial = open_trial(f)
         meta = trial.metadata["trial"]
         capacity = (
@@ -130,6 +131,8 @@ def test_slip_precedes_failure_and_arises_when_tension_exceeds_capacity(slip_ses
         assert first_slip < states.index("failed_grasp")
         assert truth[first_slip]["tension_n"] >= 0.9 * capacity
         assert max(t["tension_n"] for t in truth[:first_slip]) <= capacity * 1.01
+        checked += 1
+    assert checked > len(files) / 2  # most slip trials fail: most were checked
 
 
 def test_failure_empties_the_sensors_and_the_camera(slip_session):

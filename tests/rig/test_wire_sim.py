@@ -31,6 +31,7 @@ def test_rig_check_and_a_pick_run_use_every_real_driver(tmp_path, capsys):
     for kind in ("xarm", "xarm_controller_gpio", "arduino", "board_adc", "opencv"):
         assert kind in out
     assert "every device answered" in out
+    assert "[SDK]" not in out and "SDK_VERSION" not in out  # the SDK's chatter goes to the log
 
     assert (
         main(
@@ -50,9 +51,18 @@ def test_rig_check_and_a_pick_run_use_every_real_driver(tmp_path, capsys):
         )
         == 0
     )
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].startswith("rig: every real driver against its simulator")
+    assert "[SDK]" not in out and "SDK_VERSION" not in out
     session = next(tmp_path.iterdir())
     trial = open_trial(session / "trial-0001.mcap")
-    assert set(trial.topics) == {"/board", "/loadcell", "/camera/image", "/arm/state", "/events"}
+    topics = {"/board", "/loadcell", "/camera/image", "/arm/state", "/events", "/sim/truth"}
+    assert set(trial.topics) == topics
+    # the simulated world's truth says how the trial ended, as on the in-process rig
+    assert trial.metadata["outcome"]["result"] == "successful_pick"
+    truth = [m.log_time_ns for m in trial.messages("/sim/truth")]
+    board_times = [m.log_time_ns for m in trial.messages("/board")]
+    assert abs(truth[0] - board_times[0]) < 50_000_000  # on the same session clock
     assert trial.schemas["/camera/image"] == "foxglove.CompressedImage"
     kinds = [m.data["kind"] for m in trial.messages("/events")]
     assert "release_fired" in kinds

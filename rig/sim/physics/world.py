@@ -34,10 +34,10 @@ class _Emitter:
 class SimWorld:
     """The simulated rig's physics: arm, valve, magnet, string, fruit, on one clock."""
 
-    def __init__(self, config: RigConfig, seed: int) -> None:
+    def __init__(self, config: RigConfig, seed: int, start_ns: int = 0) -> None:
         self.config = config
         self.seed = seed
-        self.t_ns = 0
+        self.t_ns = start_ns  # a resumed session's clock goes on after its last recording
         home = config.motion.home.to_pose()
         self.gripper = home.position.copy()
         self.gripper_velocity = np.zeros(3)
@@ -45,7 +45,7 @@ class SimWorld:
         self.commanded = home
         self.orientation = home
         self.trajectory: Trajectory | None = None
-        self.trajectory_start_ns = 0
+        self.trajectory_start_ns = start_ns
         self.arm_stopped = False
         self.valve_on = False
         self.magnet_on = True

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rig.board import protocol as wire
+from rig.errors import ConfigError
 from rig.sim.wire.board_source import RawCounts, Source, WorldSource
 from rig.sim.wire.usb_link import USB_FLUSH_NS, device_micros, next_flush_ns
 
@@ -188,6 +189,10 @@ class PtyBoard:
             delay = (wake - time.monotonic_ns()) / 1e9
             if delay > 0:
                 self._stop.wait(delay)
+
+    def monotonic_ns(self, t_ns: int) -> int:
+        """A time its source was handed (from the board's origin) on the host's monotonic clock."""
+        return t_ns + self._origin_ns
 
     def _plug(self, now: int | None = None) -> None:
         self._unplug()
@@ -371,6 +376,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rate", type=float, default=150.0, help="frames per second")
     parser.add_argument("--loadcell", action="store_true", help="append a bridge ADC count")
     args = parser.parse_args(argv)
+    _check_arguments(args)
     source = WorldSource(args.seed, args.rate, loadcell=args.loadcell)
     board = PtyBoard(
         source, rate_hz=args.rate, drift_ppm=args.drift_ppm, corrupt=args.corrupt,
@@ -383,6 +389,22 @@ def main(argv: list[str] | None = None) -> int:
         with contextlib.suppress(KeyboardInterrupt):
             stop.wait()
     return 0
+
+
+def _check_arguments(args) -> None:
+    """Refuse values the simulator cannot run with, as one line each."""
+    if not 0 <= args.seed < 2**32:
+        raise ConfigError(f"--seed is a whole number from 0 to 2**32 - 1, not {args.seed}")
+    if not 0 < args.rate <= 10_000:
+        raise ConfigError(
+            f"--rate is frames per second, above 0 and at most 10000, not {args.rate:g}"
+        )
+    for name in ("corrupt", "drop"):
+        value = getattr(args, name)
+        if not 0 <= value <= 1:
+            raise ConfigError(f"--{name} is a fraction from 0 to 1, not {value:g}")
+    if not abs(args.drift_ppm) < 1e6:
+        raise ConfigError(f"--drift-ppm is a clock drift below 1e6 ppm, not {args.drift_ppm:g}")
 
 
 if __name__ == "__main__":

@@ -33,6 +33,7 @@ from rig.sim.twins.camera import SimCamera
 from rig.sim.wire.board_source import LOADCELL_NOISE_COUNTS, NEWTONS_PER_COUNT
 from rig.sim.wire.fake_xarm import FakeXArm
 from rig.sim.wire.pty_board import PtyBoard
+from rig.sim.wire.truth import WireTruthStream
 
 VALVE_PIN, MAGNET_PIN = 0, 1
 CAMERA_SECONDS = 10
@@ -60,6 +61,8 @@ class _DrivenSource:
                 self._magnet = magnet
                 world.set_magnet(magnet)
             world.advance_following(t_ns, rig.fake.position)
+            for truth in rig.truths:  # t_ns counts from the board's origin on the host clock
+                truth.sample(rig.board.monotonic_ns(t_ns), world)
             imu, adc = self.board.raw_counts(t_ns)
             g = world.grasp
             force = g.friction_n if g is not None else 0.0
@@ -121,6 +124,7 @@ class WireSimRig:
         self.fake: FakeXArm | None = None
         self.board: PtyBoard | None = None
         self.operator = _LockedOperator(SimOperator(self.world, specimens), self.lock)
+        self.truths: list[WireTruthStream] = []
 
     def __enter__(self) -> "WireSimRig":
         self.workdir.mkdir(parents=True, exist_ok=True)
@@ -148,6 +152,13 @@ class WireSimRig:
             self.fake.stop()
         if self._tmp is not None:
             self._tmp.cleanup()
+
+    def truth_stream(self, clock) -> WireTruthStream:
+        """`/sim/truth` of this world, on `clock` (the session clock of the built rig)."""
+        stream = WireTruthStream(self.config.board.rate_hz, clock.to_session_ns)
+        with self.lock:
+            self.truths.append(stream)
+        return stream
 
     def rig_config(self) -> RigConfig:
         """The rig file for the real drivers, pointed at these simulators."""

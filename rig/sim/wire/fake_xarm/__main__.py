@@ -3,6 +3,7 @@
 import argparse
 import threading
 
+from rig.errors import ConfigError
 from rig.sim.wire.fake_xarm.server import CONTROL_PORT, DEFAULT_VERSION, FakeXArm
 
 
@@ -17,6 +18,8 @@ def main(argv=None) -> None:
     )
     parser.add_argument("--version", default=DEFAULT_VERSION, help="what GET_VERSION answers")
     args = parser.parse_args(argv)
+    if not 0 < args.control_port < 65536:
+        raise ConfigError(f"--control-port is a TCP port, 1 to 65535, not {args.control_port}")
     fake = FakeXArm(args.host, args.control_port, version=args.version).start()
     print(f"{fake.listening()}; Ctrl-C stops it", flush=True)
     try:
