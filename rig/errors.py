@@ -13,10 +13,7 @@ class NotConnectedError(RigError):
     """A device was used before `connect()` or after `close()`."""
 
     def __init__(self, device: str) -> None:
-        super().__init__(
-            f"{device} is not connected; it has to connect before it is used "
-            "(`rig check` shows what each device answers)"
-        )
+        super().__init__(f"{device} is not connected; it must connect before it is used")
         self.device = device
 
 

@@ -392,3 +392,19 @@ def test_analyze_answers_a_mistake_without_importing_its_models(world):
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True
     )
     assert done.stdout.splitlines()[-1] == "2 []", done.stdout
+
+
+def test_check_without_the_hardware_prints_its_table_and_no_sdk_chatter(tmp_path, capfd):
+    """The lab's rig file with nothing there (its arm on a loopback address nobody serves)."""
+    lab = (Path(__file__).resolve().parents[1] / "rigs" / "lab.toml").read_text()
+    assert 'ip = "192.168.1.200"' in lab
+    rig = tmp_path / "lab.toml"
+    rig.write_text(lab.replace('ip = "192.168.1.200"', 'ip = "127.0.0.9"'))
+    assert main(["check", "--rig", str(rig)]) == 1
+    captured = capfd.readouterr()
+    out = captured.out + captured.err
+    assert "[SDK]" not in out and "SDK_VERSION" not in out and "not connected" in out
+    lines = [line for line in captured.out.splitlines() if line.strip()]
+    assert lines[0] == f"rig: {rig}" and lines[1].strip() == "rig check: lab"  # the table next
+    assert lines[-1] == "6 devices failed: fix them before `rig run`"
+    assert "call connect()" not in out

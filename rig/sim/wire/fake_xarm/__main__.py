@@ -14,7 +14,7 @@ def main(argv=None) -> None:
         "--control-port",
         type=int,
         default=CONTROL_PORT,
-        help="502 needs root; with another port, patch XCONF.SocketConf.TCP_CONTROL_PORT",
+        help="502 (a real controller's) needs root; another port needs a client told of it",
     )
     parser.add_argument("--version", default=DEFAULT_VERSION, help="what GET_VERSION answers")
     args = parser.parse_args(argv)

@@ -72,9 +72,9 @@ class FakeXArm:
             except PermissionError as e:
                 self._close_listeners()
                 raise ConfigError(
-                    f"cannot listen on {self.host}:{port} ({e.strerror}): port 502 needs root; "
-                    "use control_port=50200 (--control-port) and patch "
-                    "XCONF.SocketConf.TCP_CONTROL_PORT in the client"
+                    f"cannot listen on {self.host}:{port} ({e.strerror}): ports below 1024 "
+                    "need root; run it as root, or give the fake another control port "
+                    "(rig sim xarm --control-port N) and connect the client to that port"
                 ) from e
             except OSError:
                 self._close_listeners()
