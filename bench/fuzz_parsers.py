@@ -45,19 +45,19 @@ def sample_frames(rng: random.Random, n: int) -> list[bytes]:
         kind = rng.random()
         if kind < 0.7:
             frame = wire.SampleFrame(
-                rng.randrange(256),
+                rng.randrange(128),
                 rng.randrange(65536),
                 rng.randrange(2**32),
                 tuple(tuple(rng.randrange(-32768, 32768) for _ in range(6)) for _ in range(3)),
                 tuple(rng.randrange(1024) for _ in range(3)),
-                rng.randrange(-(2**31), 2**31) if rng.random() < 0.5 else None,
+                rng.randrange(-(2**23), 2**23) if rng.random() < 0.5 else None,
             )
             out.append(wire.pack_sample(frame))
         elif kind < 0.8:
             hello = wire.Hello(
                 rng.randrange(65536), rng.randrange(2**32), 1, (1, 0, rng.randrange(256)),
-                rng.randrange(2**32), rng.randrange(100, 60000) / 100, rng.randrange(256),
-                rng.randrange(4), rng.randrange(4),
+                rng.randrange(2**32), rng.randrange(100, 60000) / 100, rng.randrange(8),
+                rng.randrange(8), rng.randrange(4),
             )  # fmt: skip
             out.append(wire.pack_hello(hello))
         elif kind < 0.9:
@@ -65,7 +65,7 @@ def sample_frames(rng: random.Random, n: int) -> list[bytes]:
                 rng.randrange(65536), rng.randrange(2**32),
                 tuple(rng.randrange(65536) for _ in range(3)), rng.randrange(65536),
                 rng.randrange(65536), rng.randrange(65536), rng.randrange(65536),
-                rng.randrange(256), rng.randrange(256),
+                rng.randrange(4), rng.randrange(8),
             )  # fmt: skip
             out.append(wire.pack_status(status))
         else:

@@ -88,6 +88,7 @@ def _os_error(e: OSError) -> str:
         errno.EPERM: "check the permissions of that file or folder",
         errno.EROFS: "its file system is read-only: choose another place",
         errno.ENOENT: "check the path",
+        errno.EADDRINUSE: "another program holds that address: stop it, or wait and try again",
     }.get(e.errno, "check the file or folder it names")
     return f"{where}{what}; {hint}"
 

@@ -97,6 +97,9 @@ def world(tmp_path_factory):
     w["label_schema"] = damaged("label-schema", wrong_label_schema)
     w["crashed"] = damaged("crashed", crashed_poisoned)
     w["read_only"] = damaged("read-only", lambda p: None)
+    w["two_trials"] = damaged(
+        "two-trials", lambda p: [(p / f"trial-000{n}.mcap").unlink() for n in (3, 4)]
+    )
     w["crashed_read_only"] = damaged("crashed-read-only", crashed_poisoned)
 
     data = root / "data"
@@ -220,7 +223,12 @@ MISTAKES = [
     ("dataset --out read-only", "dataset build {slip} --out {locked}", 2, "not writable"),
     ("dataset --seed -1", "dataset build {slip} --seed -1 --out {root}/d", 2, "seed"),
     ("dataset fractions", "dataset build {slip} --fractions .5 .5 .5 --out {root}/d", 2, "sum"),
-    ("dataset empty test", "dataset build {slip} --out {root}/d", 2, "would hold 0"),
+    (
+        "dataset empty split",
+        "dataset build {two_trials} --skip-bad --out {root}/d",
+        2,
+        "the test split would hold 0 of the 2 usable trials",
+    ),
     ("dataset corrupt", "dataset build {overwritten} --out {root}/d", 2, "sha256 differs"),
     ("dataset --train --seed", "dataset build --train {slip} --seed 3 --out {root}/d", 2, "seed"),
     ("analyze no action", "analyze", 2, "give an action"),

@@ -183,7 +183,15 @@ def pack_command(kind: int, arg: int = 0) -> bytes:
 
 
 def parse(payload: bytes) -> Frame:
-    """A board → host payload as a frame; MalformedFrame if its type or length is unknown."""
+    """A board → host payload as a frame; MalformedFrame if its type or length is unknown,
+    or a field lies outside what the firmware can send.
+
+    The ranges are the frame format's own (10-bit ADC counts, a 24-bit bridge count, the
+    flag and feature bits that exist, zero reserved bytes): the CRC-16 lets one damaged
+    frame in 65,536 through, and these turn almost every one of those away.
+    """
+    if not payload:
+        raise MalformedFrame("empty frame")
     kind, n = payload[0], len(payload)
     if kind == SAMPLE and n in (SAMPLE_FORMAT.size, SAMPLE_FORMAT.size + LOADCELL_FORMAT.size):
         f = SAMPLE_FORMAT.unpack_from(payload)
@@ -191,21 +199,56 @@ def parse(payload: bytes) -> Frame:
         if n > SAMPLE_FORMAT.size:
             (loadcell,) = LOADCELL_FORMAT.unpack_from(payload, SAMPLE_FORMAT.size)
         imu = tuple(tuple(f[4 + 6 * i : 10 + 6 * i]) for i in range(3))
-        return SampleFrame(f[1], f[2], f[3], imu, tuple(f[22:25]), loadcell)
+        frame = SampleFrame(f[1], f[2], f[3], imu, tuple(f[22:25]), loadcell)
+        _check_sample(frame)
+        return frame
     if kind == HELLO and n == HELLO_FORMAT.size:
         f = HELLO_FORMAT.unpack(payload)
-        return Hello(f[2], f[3], f[4], tuple(f[5:8]), f[8], f[9] / 100, f[10], f[11], f[12])
+        hello = Hello(f[2], f[3], f[4], tuple(f[5:8]), f[8], f[9] / 100, f[10], f[11], f[12])
+        _check(f[1] == 0, "HELLO's reserved byte is not 0")
+        _check(not hello.features & ~_FEATURES, f"HELLO features {hello.features:#04x}")
+        _check(not hello.imus_found & ~_IMU_BITS, f"HELLO IMUs {hello.imus_found:#04x}")
+        _check(not hello.safe_outputs & ~_OUTPUT_BITS, f"HELLO outputs {hello.safe_outputs:#04x}")
+        return hello
     if kind == STATUS and n == STATUS_FORMAT.size:
         f = STATUS_FORMAT.unpack(payload)
-        return Status(f[2], f[3], tuple(f[4:7]), f[7], f[8], f[9], f[10], f[11], f[12])
+        status = Status(f[2], f[3], tuple(f[4:7]), f[7], f[8], f[9], f[10], f[11], f[12])
+        _check(f[1] == 0, "STATUS's reserved byte is not 0")
+        _check(not status.outputs & ~_OUTPUT_BITS, f"STATUS outputs {status.outputs:#04x}")
+        _check(not status.imus_ok & ~_IMU_BITS, f"STATUS IMUs {status.imus_ok:#04x}")
+        return status
     raise MalformedFrame(f"unknown frame: type {kind:#04x}, {n} bytes")
 
 
+_SAMPLE_FLAGS = 0x7F  # bits 0-6 (FLAG_*); bit 7 is never set
+_FEATURES = FEATURE_NAU7802 | FEATURE_ADS1220 | FEATURE_OUTPUTS
+_IMU_BITS = 0x07  # three IMUs
+_OUTPUT_BITS = OUTPUT_VALVE | OUTPUT_MAGNET
+ADC_MAX = 1023  # the Mega's 10-bit analogRead
+LOADCELL_LIMIT = 1 << 23  # the bridge ADC's 24-bit count, sign-extended
+
+
+def _check_sample(frame: SampleFrame) -> None:
+    _check(not frame.flags & ~_SAMPLE_FLAGS, f"sample flags {frame.flags:#04x}")
+    _check(max(frame.adc) <= ADC_MAX, f"ADC counts {frame.adc} above {ADC_MAX}")
+    if frame.loadcell is not None:
+        _check(-LOADCELL_LIMIT <= frame.loadcell < LOADCELL_LIMIT, "a load-cell count past 24 bits")
+
+
+def _check(ok: bool, what: str) -> None:
+    if not ok:
+        raise MalformedFrame(f"the CRC matches but {what} cannot come from the firmware")
+
+
 def parse_command(payload: bytes) -> tuple[int, int]:
-    """A host → board payload as (kind, arg); MalformedFrame if it is not a command."""
+    """A host → board payload as (kind, arg); MalformedFrame if it is not a command the
+    host sends (SET_OUTPUTS with the valve and magnet bits only, HELLO_REQUEST with 0)."""
     if len(payload) != COMMAND_FORMAT.size or payload[0] not in (SET_OUTPUTS, HELLO_REQUEST):
         raise MalformedFrame(f"unknown command: {payload.hex()}")
-    return COMMAND_FORMAT.unpack(payload)
+    kind, arg = COMMAND_FORMAT.unpack(payload)
+    allowed = _OUTPUT_BITS if kind == SET_OUTPUTS else 0
+    _check(not arg & ~allowed, f"command {kind:#04x} with argument {arg:#04x}")
+    return kind, arg
 
 
 class Deframer:

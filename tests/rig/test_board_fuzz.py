@@ -17,12 +17,12 @@ from rig.board import protocol as wire
 i16 = st.integers(-32768, 32767)
 samples = st.builds(
     wire.SampleFrame,
-    st.integers(0, 255),
+    st.integers(0, 127),
     st.integers(0, 65535),
     st.integers(0, 2**32 - 1),
     st.tuples(*[st.tuples(*[i16] * 6)] * 3),
     st.tuples(*[st.integers(0, 1023)] * 3),
-    st.none() | st.integers(-(2**31), 2**31 - 1),
+    st.none() | st.integers(-(2**23), 2**23 - 1),
 )
 statuses = st.builds(
     wire.Status,
@@ -30,8 +30,8 @@ statuses = st.builds(
     st.integers(0, 2**32 - 1),
     st.tuples(*[st.integers(0, 65535)] * 3),
     *[st.integers(0, 65535)] * 4,
-    st.integers(0, 255),
-    st.integers(0, 255),
+    st.integers(0, 3),
+    st.integers(0, 7),
 )
 frames = samples | statuses
 

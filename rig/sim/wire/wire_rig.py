@@ -127,6 +127,13 @@ class WireSimRig:
         self.truths: list[WireTruthStream] = []
 
     def __enter__(self) -> "WireSimRig":
+        try:
+            return self._start()
+        except BaseException:
+            self.__exit__()  # whatever started is stopped, the temporary folder removed
+            raise
+
+    def _start(self) -> "WireSimRig":
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.camera_file = self.workdir / "camera.avi"
         _write_camera_file(self.camera_file, self.config, self.seed)
