@@ -17,17 +17,21 @@ What it checks, and counts:
   at random places. The reader may raise only `RecordingError`; `check_file` never
   raises; a damaged file that `check_file` passes (without the journal's sha256, on
   MCAP's CRCs alone) is a *corrupt file accepted*; with the journal's sha256 none may be.
-- **atheris** (`--atheris N`, last): the board pipeline under libFuzzer's coverage-guided
-  mutation, N runs, with the same two checks raised as failures; libFuzzer then ends the
-  process itself (exit 0 and "Done N runs" on stderr, or the failing input saved).
+- **atheris** (`--atheris N`): the board pipeline under libFuzzer's coverage-guided
+  mutation, N runs in a child process (libFuzzer ends its process itself). Any exception
+  but `FrameError` is a crash. The input is also an XOR mask over one valid frame, and a
+  frame accepted from it that is not the original is counted: unlike line noise, a
+  coverage-guided fuzzer sees the CRC comparison and steers towards passing it, so it
+  builds CRC-16 collisions — the protocol's limit, reported, not a decoder fault.
 
-It exits 1 if anything crashed or any corrupt input was accepted, and prints one line
-per target with the counts and the rate.
+It exits 1 if anything crashed, or if line-noise damage or a damaged file was accepted,
+and prints one line per target with the counts and the rate.
 """
 
 import argparse
 import os
 import random
+import subprocess
 import sys
 import tempfile
 import time
@@ -232,7 +236,30 @@ def _fast_tmp() -> str | None:
     return "/dev/shm" if os.path.isdir("/dev/shm") and os.access("/dev/shm", os.W_OK) else None
 
 
-def fuzz_atheris(runs: int, seed: int) -> None:
+def fuzz_atheris(runs: int, seed: int) -> dict:
+    """Run the coverage-guided fuzzer in a child process (libFuzzer ends its process)."""
+    with tempfile.TemporaryDirectory(prefix="rig-fuzz-") as tmp:
+        accepted = Path(tmp) / "accepted.txt"
+        start = time.perf_counter()
+        child = subprocess.run(
+            [sys.executable, __file__, "--atheris-child", str(runs), "--seed", str(seed),
+             "--accepted", str(accepted)],
+            capture_output=True, text=True,
+        )  # fmt: skip
+        seconds = time.perf_counter() - start
+        found = accepted.read_text().splitlines() if accepted.exists() else []
+    done = f"Done {runs} runs" in child.stderr
+    crash = child.stderr[child.stderr.find("=== Uncaught") :][:600] if not done else ""
+    return {
+        "runs": runs if done else None,
+        "crashes": 0 if done and child.returncode == 0 else 1,
+        "corrupt frames accepted (CRC-16 collisions it built)": len(found),
+        "seconds": round(seconds, 1),
+        "first problem": crash or (found[0] if found else None),
+    }
+
+
+def _atheris_child(runs: int, seed: int, accepted: Path) -> None:
     import atheris
 
     from rig.board import cobs, protocol
@@ -263,16 +290,12 @@ def fuzz_atheris(runs: int, seed: int) -> None:
             damaged[i % len(damaged)] ^= x
         if bytes(damaged) == clean:
             return
-        bad = [p for p in decode_stream(bytes(damaged)) if p != original]
-        if bad:
-            raise AssertionError(f"accepted a corrupt frame {bad[0].hex()} from {damaged.hex()}")
+        for payload in decode_stream(bytes(damaged)):
+            if payload != original:  # a CRC-16 collision: kept, counted by the parent
+                with open(accepted, "a") as f:
+                    f.write(f"{payload.hex()} {damaged.hex()}\n")
 
     artifacts = tempfile.mkdtemp(prefix="rig-fuzz-crash-")
-    print(
-        f"atheris, board frames: {runs} coverage-guided runs; libFuzzer ends with 'Done "
-        f"{runs} runs' and exit 0, or names the failing input (saved in {artifacts})",
-        flush=True,
-    )
     atheris.Setup(
         [
             sys.argv[0],
@@ -293,7 +316,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--files", type=int, default=10_000, help="damaged trial files")
     parser.add_argument("--atheris", type=int, default=0, help="coverage-guided runs (0: none)")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--atheris-child", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--accepted", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.atheris_child:
+        _atheris_child(args.atheris_child, args.seed, args.accepted)  # does not return
     failed = False
     for name, run, n in (
         ("board frames", fuzz_board, args.board),
@@ -306,16 +333,19 @@ def main(argv: list[str] | None = None) -> int:
         seconds = time.perf_counter() - start
         shown = ", ".join(f"{k} {v}" for k, v in result.items() if k != "first problem")
         print(f"{name}: {shown}; {seconds:.1f} s ({n / seconds:,.0f} inputs/s)", flush=True)
-        bad = result["crashes"] or any(
-            v for k, v in result.items() if k.startswith("corrupt") and "CRCs only" not in k
-        )
+        bad = result["crashes"] or any(v for k, v in result.items() if k.startswith("corrupt"))
         if bad:
             print(f"  first problem: {result['first problem']}")
             failed = True
         elif result.get("first problem"):
             print(f"  note: {result['first problem']}")
-    if args.atheris and not failed:
-        fuzz_atheris(args.atheris, args.seed)  # does not return
+    if args.atheris:
+        result = fuzz_atheris(args.atheris, args.seed)
+        shown = ", ".join(f"{k} {v}" for k, v in result.items() if k != "first problem")
+        print(f"atheris, board frames: {shown}", flush=True)
+        if result["first problem"]:
+            print(f"  first: {result['first problem']}")
+        failed |= bool(result["crashes"])  # a collision it built is the CRC-16's limit: counted
     return 1 if failed else 0
 
 

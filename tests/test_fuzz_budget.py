@@ -33,5 +33,6 @@ def test_a_short_fuzz_finds_no_crash_and_accepts_nothing_corrupt(budget):
     files_line = next(line for line in lines if line.startswith("trial files:"))
     assert "crashes 0, corrupt files accepted (CRCs only) 0" in files_line
     assert "corrupt files accepted (journal sha256) 0" in files_line
-    if runs:  # libFuzzer's own last word: every run passed
-        assert f"Done {runs} runs" in done.stderr, done.stderr[-2000:]
+    if runs:  # every coverage-guided run finished, and none raised outside FrameError
+        line = next(line for line in lines if line.startswith("atheris, board frames:"))
+        assert f"runs {runs}, crashes 0," in line, done.stdout
