@@ -48,11 +48,16 @@ def sample_frames(rng: random.Random, n: int) -> list[bytes]:
     for _ in range(n):
         kind = rng.random()
         if kind < 0.7:
+            flags = rng.randrange(128)
+            imu = tuple(
+                (0,) * 6 if flags & bit else tuple(rng.randrange(-32768, 32768) for _ in range(6))
+                for bit in wire.FLAG_IMU_FAILED
+            )  # a failed IMU's counts are zeros, as the firmware sends them
             frame = wire.SampleFrame(
-                rng.randrange(128),
+                flags,
                 rng.randrange(65536),
                 rng.randrange(2**32),
-                tuple(tuple(rng.randrange(-32768, 32768) for _ in range(6)) for _ in range(3)),
+                imu,
                 tuple(rng.randrange(1024) for _ in range(3)),
                 rng.randrange(-(2**23), 2**23) if rng.random() < 0.5 else None,
             )

@@ -230,6 +230,8 @@ LOADCELL_LIMIT = 1 << 23  # the bridge ADC's 24-bit count, sign-extended
 
 def _check_sample(frame: SampleFrame) -> None:
     _check(not frame.flags & ~_SAMPLE_FLAGS, f"sample flags {frame.flags:#04x}")
+    for bit, row in zip(FLAG_IMU_FAILED, frame.imu, strict=True):
+        _check(not frame.flags & bit or not any(row), "a failed IMU with counts (not zeros)")
     _check(max(frame.adc) <= ADC_MAX, f"ADC counts {frame.adc} above {ADC_MAX}")
     if frame.loadcell is not None:
         _check(-LOADCELL_LIMIT <= frame.loadcell < LOADCELL_LIMIT, "a load-cell count past 24 bits")

@@ -15,6 +15,17 @@ from hypothesis import strategies as st
 from rig.board import protocol as wire
 
 i16 = st.integers(-32768, 32767)
+
+
+def _as_sent(frame: wire.SampleFrame) -> wire.SampleFrame:
+    """The firmware zeroes a failed IMU's counts."""
+    imu = tuple(
+        (0,) * 6 if frame.flags & bit else row
+        for bit, row in zip(wire.FLAG_IMU_FAILED, frame.imu, strict=True)
+    )
+    return wire.SampleFrame(frame.flags, frame.seq, frame.t_us, imu, frame.adc, frame.loadcell)
+
+
 samples = st.builds(
     wire.SampleFrame,
     st.integers(0, 127),
@@ -23,7 +34,7 @@ samples = st.builds(
     st.tuples(*[st.tuples(*[i16] * 6)] * 3),
     st.tuples(*[st.integers(0, 1023)] * 3),
     st.none() | st.integers(-(2**23), 2**23 - 1),
-)
+).map(_as_sent)
 statuses = st.builds(
     wire.Status,
     st.integers(0, 65535),

@@ -39,7 +39,22 @@ def test_cobs_rejects_what_cannot_be_an_encoding(bad):
 
 def _sample(loadcell=None) -> wire.SampleFrame:
     imu = tuple(tuple(range(-32768 + 1000 * i, -32768 + 1000 * i + 6)) for i in range(3))
-    return wire.SampleFrame(0x19, 65535, 2**32 - 1, imu, (0, 512, 1023), loadcell)
+    return wire.SampleFrame(0x18, 65535, 2**32 - 1, imu, (0, 512, 1023), loadcell)
+
+
+def test_a_frame_the_firmware_cannot_send_is_refused_though_its_crc_matches():
+    good = _sample()
+    imu = good.imu
+    for bad in (
+        wire.SampleFrame(0x19, 1, 2, imu, good.adc),  # IMU 0 failed, yet it has counts
+        wire.SampleFrame(0x98, 1, 2, imu, good.adc),  # bit 7: no such flag
+        wire.SampleFrame(0x18, 1, 2, imu, (0, 1024, 0)),  # past the 10-bit ADC
+        wire.SampleFrame(0x18, 1, 2, imu, good.adc, 2**23),  # past the 24-bit bridge
+    ):
+        with pytest.raises(wire.MalformedFrame, match="cannot come from the firmware"):
+            wire.parse(wire.decode(wire.encode(wire.pack_sample(bad))[:-1]))
+    failed = wire.SampleFrame(0x19, 1, 2, ((0,) * 6, *imu[1:]), good.adc)
+    assert wire.parse(wire.pack_sample(failed)) == failed  # zeros, as the firmware sends
 
 
 @pytest.mark.parametrize("loadcell", [None, -(2**23), 2**23 - 1])
