@@ -183,6 +183,8 @@ MISTAKES = [
     ("label review opts", "label {slip} --failure 3", 2, "go with `rig label review"),
     ("label wrong schema", "label {label_schema}", 2, "labels/trial-0001.json"),
     ("label read-only", "label {read_only}", 2, "not writable"),
+    ("serve not a session", "label serve {root}", 2, "is not a session folder"),
+    ("serve bad port", "label serve {slip} --port 70000", 2, "cannot listen on 127.0.0.1:70000"),
     ("review no reviewer", "label review {slip} --trial 1", 2, "needs --reviewer"),
     (
         "review after the end",
