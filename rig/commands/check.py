@@ -40,7 +40,11 @@ def _check_command(args: argparse.Namespace, console: Console) -> int:
         console.print(f"rig: {source}", markup=False)
         return _check(build_rig(config, seed=0), config, console)
     console.print(
-        f"rig: {source}, every real driver against its simulator (--wire-sim)", markup=False
+        "rig: every real driver against its simulator (--wire-sim), with "
+        + (
+            "the built-in simulated rig's limits" if args.rig is None else f"the limits of {source}"
+        ),
+        markup=False,
     )
     with wire_simulators(config, seed=0) as sims:
         wired = sims.rig_config()

@@ -32,6 +32,10 @@ def test_rig_check_and_a_pick_run_use_every_real_driver(tmp_path, capsys):
         assert kind in out
     assert "every device answered" in out
     assert "[SDK]" not in out and "SDK_VERSION" not in out  # the SDK's chatter goes to the log
+    assert out.splitlines()[0] == (
+        "rig: every real driver against its simulator (--wire-sim), with the built-in "
+        "simulated rig's limits"
+    )
 
     assert (
         main(
@@ -62,7 +66,10 @@ def test_rig_check_and_a_pick_run_use_every_real_driver(tmp_path, capsys):
     assert trial.metadata["outcome"]["result"] == "successful_pick"
     truth = [m.log_time_ns for m in trial.messages("/sim/truth")]
     board_times = [m.log_time_ns for m in trial.messages("/board")]
-    assert abs(truth[0] - board_times[0]) < 50_000_000  # on the same session clock
+    # on the same session clock: both streams start and end together (a wrong time base
+    # would put them seconds apart; the board's clock fit and USB latency, milliseconds)
+    assert abs(truth[0] - board_times[0]) < 250_000_000
+    assert abs(truth[-1] - board_times[-1]) < 250_000_000
     assert trial.schemas["/camera/image"] == "foxglove.CompressedImage"
     kinds = [m.data["kind"] for m in trial.messages("/events")]
     assert "release_fired" in kinds
