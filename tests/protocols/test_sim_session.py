@@ -121,7 +121,8 @@ def test_slip_precedes_failure_and_arises_when_tension_exceeds_capacity(slip_ses
     towards the tips (the converging fingers) and with the session's supply pressure, so
     the capacity is a band around 2·μs·grip."""
     supply = slip_session.rig.config.sim.grasp.supply_variation
-    for f in slip_session.session.trial_files():
+    files, checked = slip_session.session.trial_files(), 0
+    for f in files:
         trial = open_trial(f)
         meta = trial.metadata["trial"]
         capacity = (
@@ -139,6 +140,8 @@ def test_slip_precedes_failure_and_arises_when_tension_exceeds_capacity(slip_ses
         assert first_slip < states.index("failed_grasp")
         assert truth[first_slip]["tension_n"] >= low
         assert max(t["tension_n"] for t in truth[:first_slip]) <= high
+        checked += 1
+    assert checked > len(files) / 2  # most slip trials fail: most were checked
 
 
 def test_failure_empties_the_sensors_and_the_camera(slip_session):

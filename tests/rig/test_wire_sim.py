@@ -31,6 +31,11 @@ def test_rig_check_and_a_pick_run_use_every_real_driver(tmp_path, capsys):
     for kind in ("xarm", "xarm_controller_gpio", "arduino", "board_adc", "opencv"):
         assert kind in out
     assert "every device answered" in out
+    assert "[SDK]" not in out and "SDK_VERSION" not in out  # the SDK's chatter goes to the log
+    assert out.splitlines()[0] == (
+        "rig: every real driver against its simulator (--wire-sim), with the built-in "
+        "simulated rig's limits"
+    )
 
     assert (
         main(
@@ -50,9 +55,21 @@ def test_rig_check_and_a_pick_run_use_every_real_driver(tmp_path, capsys):
         )
         == 0
     )
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].startswith("rig: every real driver against its simulator")
+    assert "[SDK]" not in out and "SDK_VERSION" not in out
     session = next(tmp_path.iterdir())
     trial = open_trial(session / "trial-0001.mcap")
-    assert set(trial.topics) == {"/board", "/loadcell", "/camera/image", "/arm/state", "/events"}
+    topics = {"/board", "/loadcell", "/camera/image", "/arm/state", "/events", "/sim/truth"}
+    assert set(trial.topics) == topics
+    # the simulated world's truth says how the trial ended, as on the in-process rig
+    assert trial.metadata["outcome"]["result"] == "successful_pick"
+    truth = [m.log_time_ns for m in trial.messages("/sim/truth")]
+    board_times = [m.log_time_ns for m in trial.messages("/board")]
+    # on the same session clock: both streams start and end together (a wrong time base
+    # would put them seconds apart; the board's clock fit and USB latency, milliseconds)
+    assert abs(truth[0] - board_times[0]) < 250_000_000
+    assert abs(truth[-1] - board_times[-1]) < 250_000_000
     assert trial.schemas["/camera/image"] == "foxglove.CompressedImage"
     kinds = [m.data["kind"] for m in trial.messages("/events")]
     assert "release_fired" in kinds
