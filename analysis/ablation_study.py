@@ -10,8 +10,9 @@ import time
 import numpy as np
 
 from analysis.data import Data
-from analysis.parallel import Task, fold_data, run_tasks
+from analysis.parallel import Task, fold_data, run_tasks, timing
 from analysis.sensors import SINGLE_SENSORS, SensorSet
+from analysis.sweep import prepare, scratch
 
 
 def ablation(
@@ -23,8 +24,13 @@ def ablation(
     seed: int = 0,
     jobs: int = 1,
     log=lambda line: None,
+    scheduler: str | None = None,
 ) -> dict:
-    """Per-class precision, recall and F1 of each (sensor, model) in `configs` ({kind: config})."""
+    """Per-class precision, recall and F1 of each (sensor, model) in `configs` ({kind: config}).
+
+    `jobs` local processes (-1: every core) or, with `scheduler`, a Dask cluster's workers.
+    Each fold's inputs are prepared once and shared by every sensor and model.
+    """
     start = time.perf_counter()
     present = [s for s in sensors if _has(data, s)]
     tasks = []
@@ -36,11 +42,13 @@ def ablation(
                 data.split(split)
                 tasks.append(Task(s.key, kind, config, (split,), keep_predictions=True))
     pool = tuple(p for p in ("train", "val") if p in data.splits)
-
-    def data_of(task: Task) -> Data:
-        return fold_data(data, pool, folds, task.fold, seed) if folds > 1 else data
-
-    runs = run_tasks(tasks, data_of, jobs, None, log)
+    with scratch() as folder:
+        if folds > 1:
+            folded = [fold_data(data, pool, folds, k, seed) for k in range(folds)]
+            inputs = [prepare(d, configs, ("val",), folder, f"f{k}") for k, d in enumerate(folded)]
+        else:
+            inputs = [prepare(data, configs, (split,), folder)]
+        runs = run_tasks(tasks, lambda task: inputs[task.fold], jobs, None, log, scheduler)
     results: dict = {}
     predictions: dict = {}
     for s in present:
@@ -66,7 +74,7 @@ def ablation(
         "dataset": data.info,
         "results": results,
         "predictions": predictions,
-        "timing": {"seconds": round(time.perf_counter() - start, 2), "jobs": jobs},
+        "timing": timing(start, jobs, scheduler),
     }
 
 

@@ -9,8 +9,9 @@ import time
 
 from analysis.data import PLANT, Data
 from analysis.events import EventConfig
-from analysis.parallel import Task, run_tasks
+from analysis.parallel import Task, run_tasks, timing
 from analysis.sensors import PAPER_COMBINATIONS, SensorSet
+from analysis.sweep import prepare, scratch
 
 BEST = "imu+tension+tactile+camera_com"  # the paper's best combination
 
@@ -22,8 +23,12 @@ def combos(
     events: EventConfig | None = None,
     jobs: int = 1,
     log=lambda line: None,
+    scheduler: str | None = None,
 ) -> dict:
-    """Fit every (combination, model) of `configs` ({kind: config}) and score it."""
+    """Fit every (combination, model) of `configs` ({kind: config}) and score it.
+
+    `jobs` local processes (-1: every core) or, with `scheduler`, a Dask cluster's workers.
+    """
     start = time.perf_counter()
     splits = tuple(s for s in ("val", "test", PLANT) if s in data.splits)
     data.split("test")
@@ -32,7 +37,9 @@ def combos(
         for c in combinations
         for kind, config in configs.items()
     ]
-    runs = run_tasks(tasks, lambda task: data, jobs, events, log)
+    with scratch() as folder:
+        inputs = prepare(data, configs, splits, folder)
+        runs = run_tasks(tasks, lambda task: inputs, jobs, events, log, scheduler)
     results = {c.key: {} for c in combinations}
     predictions = {c.key: {} for c in combinations}
     for r in runs:
@@ -54,5 +61,6 @@ def combos(
         "events_config": (events or EventConfig()).as_dict(),
         "results": results,
         "predictions": predictions,
-        "timing": {"seconds": round(time.perf_counter() - start, 2), "jobs": jobs},
+        "timing": timing(start, jobs, scheduler),
     }
+

@@ -20,7 +20,14 @@ def fit_forest(
     """Fit on normalised columns of the training split; `jobs` is scikit-learn's n_jobs."""
     rows = strided_rows(groups, config.stride)
     X = fft_features(periodic, other, groups, config.window, rows)
-    forest = RandomForestClassifier(
+    forest = make_forest(config, jobs)
+    forest.fit(X, y[rows])
+    return forest
+
+
+def make_forest(config: ForestConfig, jobs: int = 1) -> RandomForestClassifier:
+    """An unfitted forest with the settings of `config`."""
+    return RandomForestClassifier(
         n_estimators=config.n_estimators,
         criterion=config.criterion,
         max_features=config.max_features,
@@ -29,8 +36,6 @@ def fit_forest(
         random_state=config.seed,
         n_jobs=jobs,
     )
-    forest.fit(X, y[rows])
-    return forest
 
 
 def predict_forest(

@@ -89,7 +89,9 @@ def fit_lstm(
         torch.backends.cudnn.deterministic = True
         torch.backends.cudnn.benchmark = False
     net = build_net(X.shape[1], n_classes, config).to(device)
-    optimiser = torch.optim.Adam(net.parameters(), lr=config.lr)
+    # foreach: one kernel per step for all parameters; the same arithmetic as the
+    # per-parameter loop (same weights bit for bit), in less time
+    optimiser = torch.optim.Adam(net.parameters(), lr=config.lr, foreach=True)
     loss_fn = torch.nn.CrossEntropyLoss()
     view, first = window_view(X, groups, config.sequence)
     per_epoch = -(-len(X) // config.subsample)

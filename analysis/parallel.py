@@ -1,10 +1,11 @@
-"""Fit-and-score tasks run with joblib, so a sweep uses every core.
+"""Fit-and-score tasks run with joblib, so a sweep uses every core or a whole cluster.
 
-A task is a plain function of arrays that returns plain numbers: it writes nothing and
-shares nothing, so joblib can run it in local processes (the default, `loky`) or, under
-`joblib.parallel_config(backend=...)`, on whatever backend the caller configures.
-Each task is seeded by its settings, so results do not depend on where or in what
-order tasks run.
+A task (`analysis.sweep.run_task`) is a plain function of the sweep's shared inputs
+that returns plain numbers: it writes nothing, so joblib runs it in local processes
+(`loky`, the inputs memory-mapped) or on a Dask cluster (`analysis.cluster`, the inputs
+sent to each worker once). Each task is seeded by its settings and runs the same
+arithmetic wherever it runs, so results do not depend on where or in what order tasks
+run.
 """
 
 import time
@@ -16,6 +17,7 @@ from joblib import Parallel, cpu_count, delayed
 from analysis.data import Data, Split
 from analysis.events import EventConfig
 from analysis.scaling import MinMax
+from analysis.sweep import run_task
 
 
 @dataclass(frozen=True)
@@ -35,43 +37,55 @@ def workers(jobs: int) -> int:
     return cpu_count() if jobs is None or jobs < 0 else max(1, jobs)
 
 
-def run_tasks(tasks: list[Task], data_of, jobs: int, events: EventConfig | None, log) -> list[dict]:
-    """Run every task; `data_of(task)` gives the `Data` it trains and scores on.
+def run_tasks(
+    tasks: list[Task],
+    inputs_of,
+    jobs: int,
+    events: EventConfig | None,
+    log,
+    scheduler: str | None = None,
+) -> list[dict]:
+    """Run every task; `inputs_of(task)` gives the `SweepInputs` it trains and scores on.
 
-    Tasks run `min(jobs, len(tasks))` at a time; each gets the rest of the cores for its
-    own threads (forest trees, torch), so one task alone still uses them all.
+    Locally, tasks run `min(jobs, len(tasks))` at a time in worker processes; each gets
+    the rest of the cores for its own threads (forest trees, torch), so one task alone
+    still uses them all. With `scheduler` (a Dask scheduler's address) they run on that
+    cluster's workers instead, one thread each, the shared inputs sent to every worker
+    once.
     """
-    total = workers(jobs)
-    outer = max(1, min(total, len(tasks)))
-    inner = max(1, total // outer)
+    shared = list({id(inputs_of(t)): inputs_of(t) for t in tasks}.values())
+    # the slowest fits first, so that no worker starts an LSTM while the others finish
+    order = sorted(range(len(tasks)), key=lambda i: tasks[i].kind != "lstm")
     start = time.perf_counter()
-    results = Parallel(n_jobs=outer)(delayed(run_task)(t, data_of(t), inner, events) for t in tasks)
-    log(f"{len(tasks)} fits in {time.perf_counter() - start:.1f} s on {outer} worker(s)")
+    if scheduler:
+        from rig.cluster import dask_backend
+
+        with dask_backend(scheduler, shared) as cores:
+            outer = max(1, min(cores, len(tasks)))
+            done = Parallel(n_jobs=outer)(
+                delayed(run_task)(tasks[i], inputs_of(tasks[i]), 1, events) for i in order
+            )
+        where = f"on {scheduler} ({cores} worker threads)"
+    else:
+        total = workers(jobs)
+        outer = max(1, min(total, len(tasks)))
+        inner = max(1, total // outer)
+        done = Parallel(n_jobs=outer)(
+            delayed(run_task)(tasks[i], inputs_of(tasks[i]), inner, events) for i in order
+        )
+        where = f"on {outer} worker(s)"
+    log(f"{len(tasks)} fits in {time.perf_counter() - start:.1f} s {where}")
+    results: list[dict] = [{}] * len(tasks)
+    for i, result in zip(order, done, strict=True):
+        results[i] = result
     return results
 
 
-def run_task(task: Task, data: Data, jobs: int, events: EventConfig | None) -> dict:
-    """Fit one model and score it; only numbers (and predictions if asked) come back."""
-    from analysis.train import evaluate, fit
-
-    model = fit(data, task.sensors, task.kind, task.config, jobs=jobs, validate=False)
-    out = {
-        "sensors": task.sensors,
-        "kind": task.kind,
-        "fold": task.fold,
-        "fit_seconds": model.meta["training"]["fit_seconds"],
-        "rows_fitted": model.meta["training"]["rows_fitted"],
-        "history": model.meta["training"]["history"],
-        "splits": {},
-        "predictions": {},
-    }
-    for split in task.splits:
-        if split not in data.splits:
-            continue
-        ev = evaluate(model, data, split, jobs, events)
-        out["splits"][split] = ev.summary()
-        if task.keep_predictions:
-            out["predictions"][split] = ev.y_pred.astype(np.int8)
+def timing(start: float, jobs: int, scheduler: str | None) -> dict:
+    """A sweep's `timing` record: wall seconds since `start`, and where it ran."""
+    out = {"seconds": round(time.perf_counter() - start, 2), "jobs": jobs}
+    if scheduler:
+        out["scheduler"] = scheduler
     return out
 
 

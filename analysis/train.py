@@ -171,18 +171,32 @@ def evaluation_from(
     data: Data, split: str, y_pred: np.ndarray, events: dict | EventConfig | None = None
 ) -> Evaluation:
     """An `Evaluation` of predictions made elsewhere (a worker) on `split`."""
+    s = data.split(split)
+    return score(split, s.y, s.groups, s.trial_ids, s.t_s, data.classes, y_pred, events)
+
+
+def score(
+    split: str,
+    y_true: np.ndarray,
+    groups: np.ndarray,
+    trial_ids: list[str],
+    t_s: np.ndarray,
+    classes: list[str],
+    y_pred: np.ndarray,
+    events: dict | EventConfig | None = None,
+) -> Evaluation:
+    """Score predictions of one split's rows: per-class metrics and the event counts."""
     if isinstance(events, dict):
         events = EventConfig(**events)
-    s = data.split(split)
     y_pred = np.asarray(y_pred, dtype=np.int64)
-    names = np.asarray(s.trial_ids, dtype=object)[s.groups]
+    names = np.asarray(trial_ids, dtype=object)[groups]
     return Evaluation(
         split,
-        s.y,
+        y_true,
         y_pred,
-        s.groups,
-        s.trial_ids,
-        s.t_s,
-        classification(s.y, y_pred, data.classes),
-        count_events(s.y, y_pred, names, data.classes, events),
+        groups,
+        trial_ids,
+        t_s,
+        classification(y_true, y_pred, classes),
+        count_events(y_true, y_pred, names, classes, events),
     )

@@ -93,6 +93,12 @@ def _arguments(analyze: argparse.ArgumentParser) -> None:
             choices=["rf", "lstm", "both"],
             help="default both where PyTorch is installed, else rf",
         )
+        action.add_argument(
+            "--scheduler",
+            metavar="ADDRESS",
+            help="run the fits on the Dask cluster of this scheduler, e.g. tcp://host:8786 "
+            "(default: $RIG_DASK_SCHEDULER, else local processes; needs the cluster extra)",
+        )
     for action in (train, evaluate, ablation, combos):
         action.add_argument(
             "--jobs", type=int, default=-1, help="processes/threads (-1: all cores)"
@@ -157,6 +163,18 @@ def configs(args, console: Console, default_both: bool = True) -> dict:
     return {k: make[k](args) for k in kinds}
 
 
+def _scheduler(args, console: Console) -> str | None:
+    """--scheduler, else $RIG_DASK_SCHEDULER; Dask is checked for before any work."""
+    from rig.cluster import ENV, require_dask, scheduler_address
+
+    address = scheduler_address(args.scheduler)
+    if address:
+        require_dask()  # one-line error naming the extra, before the dataset is read
+        source = "--scheduler" if args.scheduler else f"${ENV}"
+        console.print(f"fits on the Dask cluster at {address} ({source})")
+    return address
+
+
 def _out_folder(path: Path, overwrite: bool) -> Path:
     path = Path(path)
     if path.exists() and not path.is_dir():
@@ -218,6 +236,7 @@ def _ablation(args, console: Console) -> int:
     if args.folds == 1 or args.folds < 0:
         raise ConfigError("--folds is 0 (score on --split) or at least 2")
     cfgs = configs(args, console)
+    scheduler = _scheduler(args, console)
     data = load_data(args.dataset)
     out = _out_folder(args.out or Path("reports") / f"{data.info['name']}-ablation", args.overwrite)
     result = ablation(
@@ -228,6 +247,7 @@ def _ablation(args, console: Console) -> int:
         seed=next(iter(cfgs.values())).seed,  # --seed, or the models' default
         jobs=args.jobs,
         log=_log(console),
+        scheduler=scheduler,
     )
     report = write_ablation_report(result, out, data)
     console.print(
@@ -242,6 +262,7 @@ def _combos(args, console: Console) -> int:
     from analysis.report import write_combos_report
 
     cfgs = configs(args, console)
+    scheduler = _scheduler(args, console)
     combinations = (
         tuple(sensor_set(s) for s in args.sensors) if args.sensors else PAPER_COMBINATIONS
     )
@@ -252,7 +273,9 @@ def _combos(args, console: Console) -> int:
         uses_pca = any("camera_pca" in c.names for c in combinations)
         data = with_plant(data, load_data(args.plant), uses_pca)
     out = _out_folder(args.out or Path("reports") / f"{data.info['name']}-combos", args.overwrite)
-    result = combos(data, cfgs, combinations, jobs=args.jobs, log=_log(console))
+    result = combos(
+        data, cfgs, combinations, jobs=args.jobs, log=_log(console), scheduler=scheduler
+    )
     report = write_combos_report(result, data, out, args.trials)
     console.print(
         f"{len(combinations)} combinations × {len(cfgs)} model(s) in "
