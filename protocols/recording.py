@@ -24,7 +24,7 @@ class TrialRecording:
         cfg = rig.config.recording
         self.recorder = TrialRecorder(
             path,
-            [channel_for_stream(s) for s in rig.streams] + [events_channel()],
+            recording_channels(rig),
             metadata=metadata,
             attachments={"rig.toml": rig_text.encode()},
             compression=cfg.compression,
@@ -135,6 +135,14 @@ class TrialRecording:
             "messages": stats.messages if stats else dict(self.tally.messages),
             "dropped": stats.dropped if stats else self.recorder.dropped,
         }
+
+
+def recording_channels(rig) -> list:
+    """The channels of a trial file: every stream of the rig, then /events.
+
+    The live view serves exactly these, so a topic added here is recorded and watched.
+    """
+    return [channel_for_stream(s) for s in rig.streams] + [events_channel()]
 
 
 def device_counters(rig) -> dict[str, int]:

@@ -116,6 +116,7 @@ class TrialRunner(RunnerRequests):
         self._seated = False
         self._specimen_id = ""
         self._notes: list[str] = []
+        self._event_subscribers: tuple[Callable[[Sample], None], ...] = ()
         operator.attach(self)
 
     @property
@@ -126,6 +127,18 @@ class TrialRunner(RunnerRequests):
     @property
     def recording_now(self) -> bool:
         return self._recording is not None
+
+    def subscribe_events(self, callback: Callable[[Sample], None]) -> Callable[[], None]:
+        """Call `callback(sample)` with every /events sample, recording or not (the live view).
+
+        It runs on the runner's thread and must return at once. Returns the unsubscribe.
+        """
+        self._event_subscribers = (*self._event_subscribers, callback)
+
+        def unsubscribe() -> None:
+            self._event_subscribers = tuple(c for c in self._event_subscribers if c is not callback)
+
+        return unsubscribe
 
     def live_dropped(self) -> dict[str, int]:
         """Drops of the trial now recording, per topic (empty between trials)."""
@@ -505,13 +518,19 @@ class TrialRunner(RunnerRequests):
         detail: dict[str, str | float | int | bool] | None = None,
         latency_ms: float | None = None,
     ) -> None:
-        """Put an event on /events (while recording) and tell the observers."""
+        """Put an event on /events (while recording), hand it to the event subscribers and
+        tell the observers."""
         t = self.rig.clock.now_ns()
         detail = dict(detail or {})
         source = str(detail.pop("source", "runner"))
         recording = self._recording
-        if recording is not None:
-            recording.sink(Sample("/events", t, t, Event(kind=kind, detail=detail, source=source)))
+        subscribers = self._event_subscribers
+        if recording is not None or subscribers:
+            sample = Sample("/events", t, t, Event(kind=kind, detail=detail, source=source))
+            if recording is not None:
+                recording.sink(sample)
+            for subscriber in subscribers:
+                subscriber(sample)
         self._notify(
             EventHappened(self.trial_index, kind, source, detail, recording is not None, latency_ms)
         )

@@ -24,6 +24,7 @@ from acquisition import Session, SessionRecord, create_session, open_session
 from acquisition.provenance import git_commit, versions
 from acquisition.record import ProtocolOrigin
 from acquisition.recovery import RecoveredTrial, recover_trials
+from protocols.live_view import LiveView, live_port
 from protocols.operator import Operator, PersonAtConsole, SimulatedOperator, Unattended
 from protocols.registry import RegisteredProtocol, get_protocol
 from protocols.results import TrialResult
@@ -71,7 +72,8 @@ class SessionRun:
     """A session folder, a built (unconnected) rig and a runner ready to go.
 
     `resumed` is what a resume found (None for a new session); `close_problems` what
-    closing the rig reported, after `run()` or `connected()`.
+    closing the rig reported, after `run()` or `connected()`; `live` the live view's
+    server (its `url`) when one was asked for, open until `close()`.
     """
 
     rig: Rig
@@ -80,6 +82,7 @@ class SessionRun:
     schedule: Schedule
     resumed: ResumePlan | None = None
     close_problems: list[str] = field(default_factory=list)
+    live: LiveView | None = None
     _exit: ExitStack = field(default_factory=ExitStack, repr=False)
 
     @property
@@ -105,8 +108,12 @@ class SessionRun:
         """Connect the rig for the block; close it into its safe states however it ends."""
         self.rig.connect()
         try:
+            if self.live is not None:
+                self.live.attach()
             yield self
         finally:
+            if self.live is not None:
+                self.live.detach()
             self.close_problems = self.rig.close()
 
     def close(self) -> None:
@@ -145,6 +152,7 @@ def start_session(
     realtime: bool | None = None,
     console: bool = False,
     wire: WireSimulators | None = None,
+    live: bool | int | None = None,
 ) -> SessionRun:
     """Draw the schedule, build the rig and open a new session under `out`: all but running.
 
@@ -162,8 +170,12 @@ def start_session(
             tomatoes); otherwise the simulated operator does everything, and a protocol
             that needs a person refuses the real rig.
         wire: running wire-level simulators to record against (every real driver).
+        live: serve the streams and events to Foxglove while it runs, on 127.0.0.1 at
+            this port (True: 8765; 0: any free port); `SessionRun.live.url` says where.
+            A simulated rig is then paced to the wall clock unless `realtime` says not.
     """
     n, seed = _count(n), _seed(seed)
+    port = live_port(live)
     registered = get_protocol(protocol)
     rig_file = _rig_file(rig, simulate)
     config, hardware, person = rig_file.config, None, None
@@ -172,7 +184,7 @@ def start_session(
         config, person, specimens = wire.rig_config(), wire.operator, wire.specimens
         hardware = "wire-level simulators (fake xArm, pty board)"
     schedule = build_schedule(config, registered.name, n, seed, _records(specimens))
-    realtime = _paced(realtime, console, config)
+    realtime = _paced(realtime, console or port is not None, config)
     built = build_rig(config, seed, specimens, realtime=realtime, person=person)
     operator = _operator(registered, built, console)
     record = SessionRecord(
@@ -194,7 +206,8 @@ def start_session(
     exit_stack = ExitStack()
     exit_stack.enter_context(session.locked())  # a `--resume` of it waits for this run
     runner = TrialRunner(built, registered, schedule, session, operator)
-    return SessionRun(built, runner, session, schedule, _exit=exit_stack)
+    view = _live(port, built, runner, exit_stack)
+    return SessionRun(built, runner, session, schedule, live=view, _exit=exit_stack)
 
 
 def resume_session(
@@ -203,6 +216,7 @@ def resume_session(
     realtime: bool | None = None,
     console: bool = False,
     wire: WireSimulators | None = None,
+    live: bool | int | None = None,
 ) -> SessionRun:
     """Rebuild a session's rig and schedule from its session.json and go on where it stopped.
 
@@ -210,8 +224,9 @@ def resume_session(
     nothing overwritten) and plans every trial without a good file yet; `run()` records
     them. `remaining` is empty when every trial stands. `wire`: running wire-level
     simulators for a session recorded against them (their addresses replace the recorded
-    ones).
+    ones). `live`: a live view, as for `start_session`.
     """
+    port = live_port(live)
     exit_stack = ExitStack()
     session = exit_stack.enter_context(open_session(Path(path)).locked())
     try:
@@ -230,7 +245,7 @@ def resume_session(
                 "recorded (different planner or versions, see session.json); resume it with "
                 "the versions it was recorded with"
             )
-        realtime = _paced(realtime, console, config)
+        realtime = _paced(realtime, console or port is not None, config)
         built = build_rig(config, record.seed, specimens, realtime=realtime, person=person)
         operator = _operator(registered, built, console)
         plan = plan_resume(session, record.n)
@@ -246,10 +261,13 @@ def resume_session(
                 git_commit=git_commit(),
             )
         runner = TrialRunner(built, registered, schedule, session, operator, trials=plan.trials)
+        view = _live(port, built, runner, exit_stack)
     except BaseException:
         exit_stack.close()
         raise
-    return SessionRun(built, runner, session, schedule, resumed=plan, _exit=exit_stack)
+    return SessionRun(
+        built, runner, session, schedule, resumed=plan, live=view, _exit=exit_stack
+    )
 
 
 def recover_session(path: str | Path) -> list[RecoveredTrial]:
@@ -287,9 +305,24 @@ def _rig_file(rig: RigConfig | RigFile | str | Path | None, simulate: bool) -> R
     return rig.simulated() if simulate else rig
 
 
-def _paced(realtime: bool | None, console: bool, config: RigConfig) -> bool:
+def _live(port: int | None, rig: Rig, runner: TrialRunner, exit_stack: ExitStack):
+    """The session's live view, started, closed with the session; None when not asked."""
+    if port is None:
+        return None
+    view = LiveView(rig, runner, port)
+    try:
+        view.start()
+    except BaseException:
+        exit_stack.close()
+        raise
+    exit_stack.callback(view.close)
+    return view
+
+
+def _paced(realtime: bool | None, watched: bool, config: RigConfig) -> bool:
+    """Pace a simulated rig when someone watches it (the console, a live view), unless told."""
     if realtime is None:
-        return console and config.is_simulated
+        return watched and config.is_simulated
     return realtime
 
 

@@ -62,6 +62,15 @@ def _arguments(run: argparse.ArgumentParser) -> None:
         help="no console: a progress bar, and the simulated operator on the simulated rig",
     )
     run.add_argument(
+        "--live",
+        type=int,
+        nargs="?",
+        const=8765,
+        metavar="PORT",
+        help="serve the streams to Foxglove while recording, on ws://127.0.0.1:PORT "
+        "(default 8765; 0: any free port); paces the simulated rig to the wall clock",
+    )
+    run.add_argument(
         "--resume",
         type=Path,
         metavar="SESSION",
@@ -100,6 +109,7 @@ def _run(args: argparse.Namespace, console: Console) -> int:
         with wire_simulators(rig_file.config, seed, specimens) as sims:
             run = _start(start_session, args, rig_file, seed, interactive, wire=sims)
             console.print(f"session: {run.session.path}  seed {seed}")
+            _say_live(run, console)
             return execute(run, console, interactive)
     if rig_file.source == BUILTIN_SIM_RIG:
         console.print("rig: the built-in simulated rig (no --rig given)")
@@ -112,7 +122,9 @@ def _run(args: argparse.Namespace, console: Console) -> int:
         return 0
     run = _start(start_session, args, rig_file, seed, interactive)
     console.print(f"session: {run.session.path}  seed {seed}")
-    return execute(run, console, interactive)
+    with run:
+        _say_live(run, console)
+        return execute(run, console, interactive)
 
 
 def _start(start_session, args, rig_file, seed: int, interactive: bool, wire=None):
@@ -128,6 +140,7 @@ def _start(start_session, args, rig_file, seed: int, interactive: bool, wire=Non
             realtime=args.realtime or None,  # not asked: paced only for a person at the console
             console=interactive,
             wire=wire,
+            live=args.live,
         )
     except NeedsPersonError as e:
         raise ConfigError(
@@ -146,7 +159,9 @@ def _resume(args: argparse.Namespace, console: Console, interactive: bool) -> in
     _refuse_options_with_resume(args)
     if not args.wire_sim:
         realtime = args.realtime or None  # not asked: paced only for a person at the console
-        with resume_session(args.resume, realtime=realtime, console=interactive) as run:
+        with resume_session(
+            args.resume, realtime=realtime, console=interactive, live=args.live
+        ) as run:
             return _go_on(run, console, interactive, execute)
     session = open_session(args.resume)
     record = session.record
@@ -157,6 +172,17 @@ def _resume(args: argparse.Namespace, console: Console, interactive: bool) -> in
         resume_session(args.resume, console=interactive, wire=sims) as run,
     ):
         return _go_on(run, console, interactive, execute)
+
+
+def _say_live(run, console: Console) -> None:
+    if run.live is not None:
+        from protocols.live_view import LAYOUT
+
+        console.print(
+            f"live view: {run.live.url} (Foxglove: open a connection, Foxglove WebSocket; "
+            f"the rig's layout is {LAYOUT})",
+            soft_wrap=True,
+        )
 
 
 def _go_on(run, console: Console, interactive: bool, execute) -> int:
@@ -179,6 +205,7 @@ def _go_on(run, console: Console, interactive: bool, execute) -> int:
         f"resuming {run.session.path}: trial {', '.join(map(str, run.remaining))} of "
         f"{record.n} still to run (seed {record.seed})"
     )
+    _say_live(run, console)
     return execute(run, console, interactive)
 
 
