@@ -5,6 +5,7 @@ built, trained or loaded. It trains on the CPU unless `device` names a GPU or is
 and one is present. Seeded: the same seed, data and device give the same weights.
 """
 
+import threading
 import time
 
 import numpy as np
@@ -15,6 +16,7 @@ from analysis.windows import window_view
 
 INSTALL_HINT = "pip install -e '.[lstm]'"
 PREDICT_BATCH = 8192
+_SEEDING = threading.Lock()
 
 
 def torch_module():
@@ -82,13 +84,17 @@ def fit_lstm(
     torch = torch_module()
     if threads:
         torch.set_num_threads(threads)
-    torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     device = _device(torch, config.device)
     if device.type == "cuda":
         torch.backends.cudnn.deterministic = True
         torch.backends.cudnn.benchmark = False
-    net = build_net(X.shape[1], n_classes, config).to(device)
+    # the initial weights come from torch's one global generator: fits in threads of one
+    # process (a Dask worker's) take turns, so each draws them from its own seed
+    with _SEEDING:
+        torch.manual_seed(config.seed)
+        net = build_net(X.shape[1], n_classes, config)
+    net = net.to(device)
     # foreach: one kernel per step for all parameters; the same arithmetic as the
     # per-parameter loop (same weights bit for bit), in less time
     optimiser = torch.optim.Adam(net.parameters(), lr=config.lr, foreach=True)
