@@ -44,7 +44,7 @@ def numbers(obj):
 def test_combos_on_the_cluster_give_the_local_numbers(data, cluster):
     sets = tuple(sensor_set(s) for s in ("imu+ir", "imu+tension+camera_com"))
     configs = {"rf": FAST, "lstm": TINY_LSTM}
-    local = combos(data, configs, sets, jobs=2)
+    local = combos(data, configs, sets, jobs=1)
     remote = combos(data, configs, sets, jobs=2, scheduler=cluster)
     assert remote["timing"]["scheduler"] == cluster
     assert numbers(remote) == numbers(local)
