@@ -53,6 +53,10 @@ __getattr__, __all__ = lazy_exports(
             "Plan",
             "TrialSpec",
         ),
+        "study": (
+            "Study",
+            "run_study",
+        ),
     },
 )
 
@@ -72,3 +76,4 @@ if TYPE_CHECKING:  # what type checkers see; at run time each is imported on fir
         start_session,
     )
     from protocols.spec import Mount, Plan, TrialSpec
+    from protocols.study import Study, run_study
