@@ -85,6 +85,7 @@ class LiveServer:
                 server_listener=_Listener(self),
             )
         except Exception as e:  # foxglove raises its own error type for a port in use
+            self.close()
             raise LiveViewError(
                 f"the live view cannot listen on {self.host}:{self._port} ({e}); "
                 "choose another port (0 takes any free one)"

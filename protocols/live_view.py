@@ -16,8 +16,8 @@ LAYOUT = "docs/foxglove/rig-layout.json"  # the rig's Foxglove layout, in the re
 class LiveView:
     """Serve a session's streams and events on 127.0.0.1:`port` (0: any free port)."""
 
-    def __init__(self, rig, runner, port: int = DEFAULT_PORT) -> None:
-        self.rig, self.runner = rig, runner
+    def __init__(self, rig, port: int = DEFAULT_PORT) -> None:
+        self.rig = rig
         self.server = LiveServer(recording_channels(rig), port=port, name="rig-suite live view")
         self._unsubscribe: list = []
 
@@ -26,10 +26,10 @@ class LiveView:
         self.server.start()
         return self
 
-    def attach(self) -> None:
-        """Subscribe to the connected rig's streams and the runner's events."""
+    def attach(self, runner) -> None:
+        """Subscribe to the connected rig's streams and to `runner`'s events."""
         self.detach()
-        self._unsubscribe = [self.runner.subscribe_events(self.server)]
+        self._unsubscribe = [runner.subscribe_events(self.server)]
         self._unsubscribe += [s.subscribe(self.server) for s in self.rig.streams]
 
     def detach(self) -> None:

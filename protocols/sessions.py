@@ -109,7 +109,7 @@ class SessionRun:
         self.rig.connect()
         try:
             if self.live is not None:
-                self.live.attach()
+                self.live.attach(self.runner)
             yield self
         finally:
             if self.live is not None:
@@ -202,11 +202,15 @@ def start_session(
         git_commit=git_commit(),
         hardware=hardware or ("simulated rig (SimWorld)" if config.is_simulated else "lab rig"),
     )
-    session = create_session(Path(out), record)
     exit_stack = ExitStack()
-    exit_stack.enter_context(session.locked())  # a `--resume` of it waits for this run
+    view = _live(port, built, exit_stack)  # first: a port in use leaves no session behind
+    try:
+        session = create_session(Path(out), record)
+        exit_stack.enter_context(session.locked())  # a `--resume` of it waits for this run
+    except BaseException:
+        exit_stack.close()
+        raise
     runner = TrialRunner(built, registered, schedule, session, operator)
-    view = _live(port, built, runner, exit_stack)
     return SessionRun(built, runner, session, schedule, live=view, _exit=exit_stack)
 
 
@@ -261,7 +265,7 @@ def resume_session(
                 git_commit=git_commit(),
             )
         runner = TrialRunner(built, registered, schedule, session, operator, trials=plan.trials)
-        view = _live(port, built, runner, exit_stack)
+        view = _live(port, built, exit_stack)
     except BaseException:
         exit_stack.close()
         raise
@@ -305,16 +309,11 @@ def _rig_file(rig: RigConfig | RigFile | str | Path | None, simulate: bool) -> R
     return rig.simulated() if simulate else rig
 
 
-def _live(port: int | None, rig: Rig, runner: TrialRunner, exit_stack: ExitStack):
+def _live(port: int | None, rig: Rig, exit_stack: ExitStack) -> LiveView | None:
     """The session's live view, started, closed with the session; None when not asked."""
     if port is None:
         return None
-    view = LiveView(rig, runner, port)
-    try:
-        view.start()
-    except BaseException:
-        exit_stack.close()
-        raise
+    view = LiveView(rig, port).start()
     exit_stack.callback(view.close)
     return view
 

@@ -117,12 +117,15 @@ def test_a_viewer_that_falls_behind_loses_the_oldest_samples_and_never_blocks():
     assert server.stats().sent["/loadcell"] == 5
 
 
-def test_a_port_in_use_is_named():
+def test_a_port_in_use_is_named_and_leaves_no_session_behind(tmp_path):
     channels = [json_channel("/loadcell", ForceReading)]
     with LiveServer(channels, port=0) as first:
         second = LiveServer(channels, port=first.port)
         with pytest.raises(LiveViewError, match=f"cannot listen on 127.0.0.1:{first.port}"):
             second.start()
+        with pytest.raises(LiveViewError):
+            start_session("slip", 1, seed=1, out=tmp_path / "sessions", live=first.port)
+    assert not (tmp_path / "sessions").exists()
 
 
 def test_the_shipped_layout_is_current_and_reads_recorded_fields():
