@@ -95,11 +95,15 @@ class LiveServer:
         return self
 
     def close(self) -> None:
-        """Stop the sender and the server; what is still queued is dropped. Safe twice."""
+        """Stop the sender and the server; what is still queued is dropped (counted)."""
         self._closing.set()
         if self._thread is not None:
             self._thread.join()
             self._thread = None
+        with self._lock:
+            for topic, queue in self._queues.items():
+                self._stats.dropped[topic] += len(queue)
+                queue.clear()
         if self._server is not None:
             self._server.stop()
             self._server = None
