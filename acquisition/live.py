@@ -24,6 +24,7 @@ HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk's server speaks (Foxglove's app does too)
 IDLE_S = 0.002  # how long the sender sleeps when every queue is empty
+STOP_WAIT_S = 0.5  # how long closing waits for the server to stop before going on
 
 
 class LiveViewError(RigError):
@@ -104,9 +105,13 @@ class LiveServer:
             for topic, queue in self._queues.items():
                 self._stats.dropped[topic] += len(queue)
                 queue.clear()
-        if self._server is not None:
-            self._server.stop()
-            self._server = None
+        server, self._server = self._server, None
+        if server is not None:
+            # stopping waits for each client's close handshake, which a slow viewer answers
+            # only after reading what it has buffered (seconds): the session does not wait
+            stopper = threading.Thread(target=server.stop, name="live view stop", daemon=True)
+            stopper.start()
+            stopper.join(STOP_WAIT_S)
         for channel in self._channels.values():
             channel.close()
         self._channels.clear()
@@ -119,7 +124,9 @@ class LiveServer:
 
     @property
     def port(self) -> int:
-        return self._server.port if self._server is not None else self._port
+        if self._server is not None:
+            self._port = self._server.port  # the one a port 0 got
+        return self._port
 
     @property
     def url(self) -> str:

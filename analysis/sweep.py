@@ -79,6 +79,7 @@ def prepare(
     (every `stride`-th window) on `train`, every row of each split in `splits`. Arrays
     go to `folder` (it must exist) as `<tag>-…` files and come back memory-mapped.
     """
+    data.split("train")  # a dataset without one is named here, before any work
     names = data.feature_names
     scaler = MinMax.from_manifest(data.normalisation, names)
     periodic = sensor_columns(data.features, "imu")
