@@ -23,7 +23,7 @@ from rig.samples import Sample
 HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk's server speaks (Foxglove's app does too)
-IDLE_S = 0.002  # how long the sender sleeps when every queue is empty
+IDLE_S = 0.01  # how long the sender sleeps when every queue is empty (a viewer's latency)
 STOP_WAIT_S = 0.5  # how long closing waits for the server to stop before going on
 
 
@@ -66,6 +66,7 @@ class LiveServer:
         self._context = None
         self._thread: threading.Thread | None = None
         self._closing = threading.Event()
+        self._watched = threading.Event()  # set while some client subscribes to a topic
         self._error: BaseException | None = None
         self._pending = list(channels)
 
@@ -98,6 +99,7 @@ class LiveServer:
     def close(self) -> None:
         """Stop the sender and the server; what is still queued is dropped (counted)."""
         self._closing.set()
+        self._watched.set()  # wake the sender so that it sees it is closing
         if self._thread is not None:
             self._thread.join()
             self._thread = None
@@ -203,8 +205,10 @@ class LiveServer:
                         busy = True
                         with self._lock:
                             self._stats.sent[topic] += count
-                if not busy:
+                if self._wanted:  # a batch every IDLE_S: the feeders keep the GIL meanwhile
                     time.sleep(IDLE_S)
+                elif not busy:  # nobody watches: sleep until someone subscribes (or it closes)
+                    self._watched.wait(IDLE_S * 50)
         except BaseException as e:  # kept for check(); the recording goes on without us
             self._error = e
 
@@ -216,6 +220,10 @@ class LiveServer:
             self._subscribers[topic] = max(0, n)
             wanted = {t for t, k in self._subscribers.items() if k > 0}
         self._wanted = wanted  # one assignment: readers see the old set or the new one
+        if wanted:
+            self._watched.set()
+        else:
+            self._watched.clear()
 
 
 class _Listener:
