@@ -1,10 +1,11 @@
 """The live view of a session: what its trials record, served to Foxglove while it runs.
 
-A `LiveView` is one more subscriber of the rig's streams (like the recorder and the
-console's traces) and of the runner's /events, for the whole session: a viewer sees the
-rig between trials too. It serves the channels a trial file has (`recording_channels`),
-with their schemas, through `acquisition.live.LiveServer`, whose own queues and sender
-thread keep every viewer off the device threads, the runner and the recorder.
+A `LiveView` is one more subscriber of the rig's streams, subscribed with the recorder
+for each trial (so a simulated rig computes and draws exactly what it does without a
+viewer, and a seed gives the same bytes), and of all the runner's /events, between
+trials too. It serves the channels a trial file has (`recording_channels`), with their
+schemas, through `acquisition.live.LiveServer`, whose own queues and sender thread keep
+every viewer off the device threads, the runner and the recorder.
 """
 
 from acquisition.live import DEFAULT_PORT, LiveServer, LiveStats
@@ -27,10 +28,12 @@ class LiveView:
         return self
 
     def attach(self, runner) -> None:
-        """Subscribe to the connected rig's streams and to `runner`'s events."""
+        """Take what `runner`'s trials record, while they record, and all its /events."""
         self.detach()
-        self._unsubscribe = [runner.subscribe_events(self.server)]
-        self._unsubscribe += [s.subscribe(self.server) for s in self.rig.streams]
+        self._unsubscribe = [
+            runner.subscribe_events(self.server),
+            runner.subscribe_recorded(self.server),
+        ]
 
     def detach(self) -> None:
         for undo in self._unsubscribe:

@@ -117,6 +117,7 @@ class TrialRunner(RunnerRequests):
         self._specimen_id = ""
         self._notes: list[str] = []
         self._event_subscribers: tuple[Callable[[Sample], None], ...] = ()
+        self._recorded_subscribers: tuple[Callable[[Sample], None], ...] = ()
         operator.attach(self)
 
     @property
@@ -137,6 +138,22 @@ class TrialRunner(RunnerRequests):
 
         def unsubscribe() -> None:
             self._event_subscribers = tuple(c for c in self._event_subscribers if c is not callback)
+
+        return unsubscribe
+
+    def subscribe_recorded(self, callback: Callable[[Sample], None]) -> Callable[[], None]:
+        """Call `callback(sample)` with every stream sample a trial records, while it records.
+
+        Subscribed to the streams exactly when the recorder is, so a simulated rig does the
+        same work (and draws the same numbers) as without it. It runs on the devices'
+        threads and must return at once. Returns the unsubscribe.
+        """
+        self._recorded_subscribers = (*self._recorded_subscribers, callback)
+
+        def unsubscribe() -> None:
+            self._recorded_subscribers = tuple(
+                c for c in self._recorded_subscribers if c is not callback
+            )
 
         return unsubscribe
 
@@ -369,7 +386,7 @@ class TrialRunner(RunnerRequests):
                 self._specimen_id,
             )
         )
-        rec.subscribe(self._latest)
+        rec.subscribe(self._latest, *self._recorded_subscribers)
         self._health.watch(rec.tally, rec.sink, rec.start_ns)
 
     def _finished(self, result: TrialResult, entry: dict, fault: bool) -> None:

@@ -150,3 +150,23 @@ def test_the_shipped_layout_is_current_and_reads_recorded_fields():
             # an array index reads the items' schema
             node = node["items"] if name.isdigit() else node["properties"][name]
         assert node.get("type") in ("number", "integer", "string", "array") or "enum" in node, path
+
+
+def _payloads(path) -> dict[str, list[tuple[int, bytes]]]:
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            out.setdefault(channel.topic, []).append((message.log_time, message.data))
+    return out
+
+
+def test_watching_a_simulated_session_changes_no_recorded_byte(tmp_path):
+    files = {}
+    for name, live in (("plain", None), ("watched", 0)):
+        run = start_session("slip", 1, seed=9, out=tmp_path / name, realtime=False, live=live)
+        client = FoxgloveClient(run.live.url).start() if live is not None else None
+        (result,) = run.run()
+        if client is not None:
+            assert client.stop().messages["/board"]  # it did watch
+        files[name] = _payloads(run.session.path / result.file)
+    assert files["watched"] == files["plain"]
