@@ -25,6 +25,7 @@ from acquisition.integrity import last_recorded_ns
 from acquisition.provenance import git_commit, versions
 from acquisition.record import ProtocolOrigin
 from acquisition.recovery import RecoveredTrial, recover_trials
+from protocols.live_view import LiveView, live_port
 from protocols.operator import Operator, PersonAtConsole, SimulatedOperator, Unattended
 from protocols.registry import RegisteredProtocol, get_protocol
 from protocols.results import TrialResult
@@ -76,7 +77,8 @@ class SessionRun:
     """A session folder, a built (unconnected) rig and a runner ready to go.
 
     `resumed` is what a resume found (None for a new session); `close_problems` what
-    closing the rig reported, after `run()` or `connected()`.
+    closing the rig reported, after `run()` or `connected()`; `live` the live view's
+    server (its `url`) when one was asked for, open until `close()`.
     """
 
     rig: Rig
@@ -85,6 +87,7 @@ class SessionRun:
     schedule: Schedule
     resumed: ResumePlan | None = None
     close_problems: list[str] = field(default_factory=list)
+    live: LiveView | None = None
     _exit: ExitStack = field(default_factory=ExitStack, repr=False)
 
     @property
@@ -115,8 +118,12 @@ class SessionRun:
         with log_file(self.session.path):
             self.rig.connect()
             try:
+                if self.live is not None:
+                    self.live.attach(self.runner)
                 yield self
             finally:
+                if self.live is not None:
+                    self.live.detach()
                 self.close_problems = self.rig.close()
 
     def close(self) -> None:
@@ -155,6 +162,7 @@ def start_session(
     realtime: bool | None = None,
     console: bool = False,
     wire: WireSimulators | None = None,
+    live: bool | int | None = None,
 ) -> SessionRun:
     """Draw the schedule, build the rig and open a new session under `out`: all but running.
 
@@ -172,8 +180,12 @@ def start_session(
             tomatoes); otherwise the simulated operator does everything, and a protocol
             that needs a person refuses the real rig.
         wire: running wire-level simulators to record against (every real driver).
+        live: serve the streams and events to Foxglove while it runs, on 127.0.0.1 at
+            this port (True: 8765; 0: any free port); `SessionRun.live.url` says where.
+            A simulated rig is then paced to the wall clock unless `realtime` says not.
     """
     n, seed = _count(n), _seed(seed)
+    port = live_port(live)
     registered = get_protocol(protocol)
     rig_file = _rig_file(rig, simulate)
     config, hardware, person = rig_file.config, None, None
@@ -182,7 +194,7 @@ def start_session(
         config, person, specimens = wire.rig_config(), wire.operator, wire.specimens
         hardware = "wire-level simulators (fake xArm, pty board)"
     schedule = build_schedule(config, registered.name, n, seed, _records(specimens))
-    realtime = _paced(realtime, console, config)
+    realtime = _paced(realtime, console or port is not None, config)
     built = _with_truth(build_rig(config, seed, specimens, realtime=realtime, person=person), wire)
     operator = _operator(registered, built, console)
     record = SessionRecord(
@@ -200,11 +212,16 @@ def start_session(
         git_commit=git_commit(),
         hardware=hardware or ("simulated rig (SimWorld)" if config.is_simulated else "lab rig"),
     )
-    session = create_session(Path(out), record)
     exit_stack = ExitStack()
-    exit_stack.enter_context(session.locked())  # a `--resume` of it waits for this run
+    view = _live(port, built, exit_stack)  # first: a port in use leaves no session behind
+    try:
+        session = create_session(Path(out), record)
+        exit_stack.enter_context(session.locked())  # a `--resume` of it waits for this run
+    except BaseException:
+        exit_stack.close()
+        raise
     runner = TrialRunner(built, registered, schedule, session, operator)
-    return SessionRun(built, runner, session, schedule, _exit=exit_stack)
+    return SessionRun(built, runner, session, schedule, live=view, _exit=exit_stack)
 
 
 def resume_session(
@@ -213,6 +230,7 @@ def resume_session(
     realtime: bool | None = None,
     console: bool = False,
     wire: WireSimulators | None = None,
+    live: bool | int | None = None,
 ) -> SessionRun:
     """Rebuild a session's rig and schedule from its session.json and go on where it stopped.
 
@@ -220,8 +238,9 @@ def resume_session(
     nothing overwritten) and plans every trial without a good file yet; `run()` records
     them. `remaining` is empty when every trial stands. `wire`: running wire-level
     simulators for a session recorded against them (their addresses replace the recorded
-    ones).
+    ones). `live`: a live view, as for `start_session`.
     """
+    port = live_port(live)
     exit_stack = ExitStack()
     session = exit_stack.enter_context(open_session(Path(path)).locked())
     try:
@@ -246,7 +265,7 @@ def resume_session(
                 "recorded (different planner or versions, see session.json); resume it with "
                 "the versions it was recorded with"
             )
-        realtime = _paced(realtime, console, config)
+        realtime = _paced(realtime, console or port is not None, config)
         start_ns = resumed_clock_ns(session)
         built = _with_truth(
             build_rig(
@@ -280,10 +299,13 @@ def resume_session(
                     "free some space or fix its permissions, then resume the session"
                 ) from None
         runner = TrialRunner(built, registered, schedule, session, operator, trials=plan.trials)
+        view = _live(port, built, exit_stack)
     except BaseException:
         exit_stack.close()
         raise
-    return SessionRun(built, runner, session, schedule, resumed=plan, _exit=exit_stack)
+    return SessionRun(
+        built, runner, session, schedule, resumed=plan, live=view, _exit=exit_stack
+    )
 
 
 def recover_session(path: str | Path) -> list[RecoveredTrial]:
@@ -342,9 +364,19 @@ def _rig_file(rig: RigConfig | RigFile | str | Path | None, simulate: bool) -> R
     return rig.simulated() if simulate else rig
 
 
-def _paced(realtime: bool | None, console: bool, config: RigConfig) -> bool:
+def _live(port: int | None, rig: Rig, exit_stack: ExitStack) -> LiveView | None:
+    """The session's live view, started, closed with the session; None when not asked."""
+    if port is None:
+        return None
+    view = LiveView(rig, port).start()
+    exit_stack.callback(view.close)
+    return view
+
+
+def _paced(realtime: bool | None, watched: bool, config: RigConfig) -> bool:
+    """Pace a simulated rig when someone watches it (the console, a live view), unless told."""
     if realtime is None:
-        return console and config.is_simulated
+        return watched and config.is_simulated
     return realtime
 
 

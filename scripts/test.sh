@@ -4,8 +4,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 python3 -m venv .venv
 # The lstm extra pins torch==2.13.0, whose CPU build lies on this kind of machine's disk, so
-# CI runs the LSTM tests without downloading a multi-GB CUDA build.
-.venv/bin/pip install -q -e '.[dev,lstm]'
+# CI runs the LSTM tests without downloading a multi-GB CUDA build. The cluster extra (Dask)
+# is for the tests that run the sweeps on a LocalCluster.
+.venv/bin/pip install -q -e '.[dev,lstm,cluster]'
 # The browser tests of `rig label serve` drive Debian's Chromium through Playwright (in the
 # dev extra); Playwright's own browser download needs a network this machine does not have.
 if ! command -v chromium >/dev/null 2>&1; then

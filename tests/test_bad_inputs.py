@@ -136,6 +136,26 @@ def _run(argv: list[str], capsys) -> tuple[int, list[str], str]:
 
 # (id, argv with {placeholders} from the world, exit code, what the error line says)
 MISTAKES = [
+    (
+        "study --sessions 0",
+        "study --protocol slip --sessions 0 --n 1 --out {root}/st",
+        2,
+        "--sessions and --n",
+    ),
+    ("study --n -3", "study --protocol slip --sessions 1 --n -3 --out {root}/st", 2, "at least 1"),
+    (
+        "study --jobs 0",
+        "study --protocol slip --sessions 1 --n 1 --jobs 0 --out {root}/st",
+        2,
+        "--jobs",
+    ),
+    (
+        "study unknown protocol",
+        "study --protocol slipp --sessions 1 --n 1 --out {root}/st",
+        2,
+        "slipp",
+    ),
+    ("study no --protocol", "study --sessions 1 --n 1", 2, "--protocol"),
     ("run --n 0", "run --protocol slip --n 0 --out {root}/o", 2, "--n must be at least 1"),
     ("run --seed -1", "run --protocol slip --n 1 --seed -1 --out {root}/o", 2, "--seed is a"),
     ("run --n x", "run --protocol slip --n x", 2, "argument --n: invalid int value"),

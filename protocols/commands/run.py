@@ -62,6 +62,15 @@ def _arguments(run: argparse.ArgumentParser) -> None:
         help="no console: a progress bar, and the simulated operator on the simulated rig",
     )
     run.add_argument(
+        "--live",
+        type=int,
+        nargs="?",
+        const=8765,
+        metavar="PORT",
+        help="serve the streams to Foxglove while recording, on ws://127.0.0.1:PORT "
+        "(default 8765; 0: any free port); paces the simulated rig to the wall clock",
+    )
+    run.add_argument(
         "--resume",
         type=Path,
         metavar="SESSION",
@@ -124,10 +133,13 @@ def _run(args: argparse.Namespace, console: Console) -> int:
         with wire_simulators(rig_file.config, seed, specimens) as sims:
             run = _start(start_session, args, rig_file, seed, interactive, wire=sims)
             console.print(f"session: {run.session.path}  seed {seed}", markup=False)
+            _say_live(run, console)
             return execute(run, console, interactive)
     run = _start(start_session, args, rig_file, seed, interactive)
     console.print(f"session: {run.session.path}  seed {seed}", markup=False)
-    return execute(run, console, interactive)
+    with run:
+        _say_live(run, console)
+        return execute(run, console, interactive)
 
 
 def _start(start_session, args, rig_file, seed: int, interactive: bool, wire=None):
@@ -143,6 +155,7 @@ def _start(start_session, args, rig_file, seed: int, interactive: bool, wire=Non
             realtime=args.realtime or None,  # not asked: paced only for a person at the console
             console=interactive,
             wire=wire,
+            live=args.live,
         )
     except NeedsPersonError as e:
         raise ConfigError(
@@ -161,7 +174,9 @@ def _resume(args: argparse.Namespace, console: Console, interactive: bool) -> in
     _refuse_options_with_resume(args)
     if not args.wire_sim:
         realtime = args.realtime or None  # not asked: paced only for a person at the console
-        with resume_session(args.resume, realtime=realtime, console=interactive) as run:
+        with resume_session(
+            args.resume, realtime=realtime, console=interactive, live=args.live
+        ) as run:
             return _go_on(run, console, interactive, execute)
     session = open_session(args.resume)
     record = session.record
@@ -172,6 +187,17 @@ def _resume(args: argparse.Namespace, console: Console, interactive: bool) -> in
         resume_session(args.resume, console=interactive, wire=sims) as run,
     ):
         return _go_on(run, console, interactive, execute)
+
+
+def _say_live(run, console: Console) -> None:
+    if run.live is not None:
+        from protocols.live_view import LAYOUT
+
+        console.print(
+            f"live view: {run.live.url} (Foxglove: open a connection, Foxglove WebSocket; "
+            f"the rig's layout is {LAYOUT})",
+            soft_wrap=True,
+        )
 
 
 def _go_on(run, console: Console, interactive: bool, execute) -> int:
@@ -197,6 +223,7 @@ def _go_on(run, console: Console, interactive: bool, execute) -> int:
         f"{record.n} still to run (seed {record.seed})",
         markup=False,
     )
+    _say_live(run, console)
     return execute(run, console, interactive)
 
 
