@@ -28,6 +28,22 @@ class DeviceError(RigError):
         self.hint = hint
 
 
+class DeviceFault(DeviceError):
+    """A fault that one of the suite's own drivers defines: each subclass has its `code`
+    and its `hint` (what to do), so a journal tells faults apart without parsing text.
+
+    A raise may give a more specific hint than the class's. The xArm's faults carry the
+    controller's own codes instead (`rig.xarm.errors.XArmError`).
+    """
+
+    code = 0
+    hint = ""
+
+    def __init__(self, device: str, message: str, hint: str | None = None) -> None:
+        cls = type(self)
+        super().__init__(device, cls.code, message, cls.hint if hint is None else hint)
+
+
 class LimitError(RigError):
     """A motion would leave the workspace or exceed a speed or acceleration cap."""
 
