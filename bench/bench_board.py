@@ -147,12 +147,12 @@ def bench_stream(seconds: float, drift_ppm: float) -> dict:
     conn.send("stop")
     sent = conn.recv()
     end = time.monotonic() + 2.0
-    while board.stats.bytes_read < sent["bytes_written"] and time.monotonic() < end:
+    while board.counters.bytes_read < sent["bytes_written"] and time.monotonic() < end:
         time.sleep(0.01)
     board.close()
     conn.send("bye")
     child.join(5)
-    stats = board.stats
+    stats = board.counters
     # seq wraps every 7.3 min: line both sides up by unwrapping
     seq = np.array([r[0] for r in received], dtype=np.int64)
     seq = seq + np.concatenate([[0], np.cumsum(np.diff(seq) < 0)]) * 65536

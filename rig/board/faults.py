@@ -4,19 +4,16 @@ The codes are this driver's own (the firmware has no error codes of its own: it 
 counters in STATUS frames), so a journal can tell the faults apart without parsing text.
 """
 
-from rig.errors import DeviceError
+from rig.errors import DeviceFault
 
 DEVICE = "sensor board"
 
 
-class BoardError(DeviceError):
+class BoardError(DeviceFault):
     """Root of the sensor board's faults."""
 
-    code = 0
-    hint = ""
-
     def __init__(self, message: str, hint: str | None = None) -> None:
-        super().__init__(DEVICE, self.code, message, self.hint if hint is None else hint)
+        super().__init__(DEVICE, message, hint)
 
 
 class BoardNotFound(BoardError):

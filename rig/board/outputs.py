@@ -30,6 +30,7 @@ class BoardOutput:
         self.name = f"sensor board {which} output"
         self._bit = _BITS[which]
         self._connected = False
+        self._writes = 0
 
     def connect(self) -> None:
         """Connect the board if needed and check that its firmware drives this output."""
@@ -52,18 +53,31 @@ class BoardOutput:
     def close(self) -> None:
         self._connected = False
 
+    def check(self) -> None:
+        """An output stores no fault of its own; the board's `check()` raises the board's."""
+
+    def stats(self) -> dict[str, int]:
+        return {"writes": self._writes}
+
+    def describe(self) -> str:
+        hello = self.board.hello
+        if hello is None:
+            return f"the sensor board's {self.which} output, board not connected"
+        safe = "engaged" if hello.safe_outputs & self._bit else "released"
+        return f"the sensor board's {self.which} output; the firmware's safe state: {safe}"
+
     def engage(self) -> None:
-        self._require()
-        self.board.set_output(self._bit, True)
+        self._write(True)
 
     def release(self) -> None:
-        self._require()
-        self.board.set_output(self._bit, False)
+        self._write(False)
 
     @property
     def engaged(self) -> bool:
         return bool(self.board.outputs & self._bit)
 
-    def _require(self) -> None:
+    def _write(self, on: bool) -> None:
         if not self._connected:
             raise NotConnectedError(self.name)
+        self.board.set_output(self._bit, on)
+        self._writes += 1

@@ -88,7 +88,7 @@ def test_streams_si_samples_on_the_session_clock_after_hello(sim, board):
         assert s.topic == "/board" and s.log_time_ns <= s.publish_time_ns
     accel = np.array([s.payload.accel for s in samples])
     assert np.allclose(accel[:, :, 2].mean(axis=0), 9.81, atol=1.0)  # gravity on every IMU
-    assert board.stats.bad_frames == board.stats.frames_lost == 0
+    assert board.counters.bad_frames == board.counters.frames_lost == 0
 
 
 def _oracle(wire_log):
@@ -122,7 +122,7 @@ def test_no_damaged_frame_is_accepted_and_every_loss_is_counted(tmp_path, clock)
         _, frames = collect(board)
         assert wait_until(lambda: sim.frames_sent + sim.frames_dropped >= 600, 10)
         sim.stall(60_000)  # quiet, so that every byte written can be read
-        assert wait_until(lambda: sim.idle and board.stats.bytes_read == sim.bytes_written, 5)
+        assert wait_until(lambda: sim.idle and board.counters.bytes_read == sim.bytes_written, 5)
         board.close()
     assert sim.overflow_bytes == 0
     sent = {e.frame.seq: e for e in sim.log}
@@ -132,7 +132,7 @@ def test_no_damaged_frame_is_accepted_and_every_loss_is_counted(tmp_path, clock)
         assert not entry.dropped and not entry.corrupted
         assert frame == entry.frame  # the counts are what the board sent
     bad, intact = _oracle(sim.wire_log)
-    stats = board.stats
+    stats = board.counters
     assert sim.frames_corrupted > 100 and sim.frames_dropped > 2  # the faults did happen
     assert stats.bad_frames == bad
     first, last = frames[0].seq, frames[-1].seq
@@ -171,25 +171,25 @@ def test_a_stall_is_a_fault_within_200_ms_until_reconnect(sim, board):
         board.check()  # still: the trial has a hole in it
     board.reconnect()
     board.check()
-    assert board.stats.stalls == 1 and board.stats.reconnects == 1
+    assert board.counters.stalls == 1 and board.counters.reconnects == 1
 
 
 def test_only_damaged_frames_is_a_stall_too(sim, board):
     board.connect()
-    assert wait_until(lambda: board.stats.frames_ok >= 30)
-    bad_before = board.stats.bad_frames
+    assert wait_until(lambda: board.counters.frames_ok >= 30)
+    bad_before = board.counters.bad_frames
     started = time.monotonic_ns()
     sim.corrupt = 0.5  # every frame damaged, yet bytes keep coming
     assert wait_until(lambda: board.fault is not None, 2)
     with pytest.raises(BoardStalled, match="for .* ms"):
         board.check()
-    assert board.stats.bad_frames > bad_before + 5
+    assert board.counters.bad_frames > bad_before + 5
     assert (board.fault_monotonic_ns - started) / 1e6 < 400
 
 
 def test_an_unplug_is_a_fault_and_reconnect_finds_the_replugged_board(sim, board):
     board.connect()
-    assert wait_until(lambda: board.stats.frames_ok >= 30)
+    assert wait_until(lambda: board.counters.frames_ok >= 30)
     sim.unplug()
     assert wait_until(lambda: board.fault is not None, 2)
     with pytest.raises(BoardUnplugged, match="went away.*reconnect"):
@@ -198,9 +198,9 @@ def test_an_unplug_is_a_fault_and_reconnect_finds_the_replugged_board(sim, board
     threading.Timer(0.3, sim.replug).start()
     board.reconnect()
     board.check()
-    ok = board.stats.frames_ok
-    assert wait_until(lambda: board.stats.frames_ok > ok + 30)
-    assert sim.boots == 2 and board.stats.unplugs == 1 and board.stats.reconnects == 1
+    ok = board.counters.frames_ok
+    assert wait_until(lambda: board.counters.frames_ok > ok + 30)
+    assert sim.boots == 2 and board.counters.unplugs == 1 and board.counters.reconnects == 1
 
 
 def test_a_board_reset_is_detected_and_restarts_the_clock_fit(sim, board):
@@ -212,7 +212,7 @@ def test_a_board_reset_is_detected_and_restarts_the_clock_fit(sim, board):
     assert wait_until(lambda: board.fault is not None, 2)
     with pytest.raises(BoardReset, match="restarted"):
         board.check()
-    assert board.stats.resets == 1 and board.clock_fit.resets == fits + 1
+    assert board.counters.resets == 1 and board.clock_fit.resets == fits + 1
     assert not board.clock_fit.snapshot().ready
     n = len(samples)
     assert wait_until(lambda: len(samples) > n + 10)
@@ -239,7 +239,7 @@ def test_outputs_follow_commands_and_fall_safe_when_the_host_goes_quiet(sim, boa
 
 def test_calibration_at_rest_finds_the_gyro_bias(sim, board, clock):
     board.connect()
-    assert wait_until(lambda: board.stats.frames_ok >= 300)  # the fingers have closed
+    assert wait_until(lambda: board.counters.frames_ok >= 300)  # the fingers have closed
     table = calibrate_imu(board, seconds=1.0)
     true_bias = sim.source.board.bias_counts
     assert np.allclose(table["gyro_bias_counts"], true_bias[:, 3:], atol=1.0)
