@@ -74,7 +74,15 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None) -> Rig:
     loadcell = _build_loadcell(config, board, clock)
     c = config.camera
     camera = OpenCVCamera(
-        c.device, clock, c.width, c.height, c.fps, stall_timeout_s=c.stall_timeout_s, loop=c.loop
+        c.device,
+        clock,
+        c.width,
+        c.height,
+        c.fps,
+        # the kernel stamps V4L2 frames on CLOCK_MONOTONIC, the session clock's source
+        monotonic_to_session=clock.to_session_ns,
+        stall_timeout_s=c.stall_timeout_s,
+        loop=c.loop,
     )
     return Rig(
         config=config,

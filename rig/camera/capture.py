@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from rig.camera.errors import MODE_NOT_ACHIEVED, OPEN_FAILED, CameraError
+from rig.camera.errors import CameraModeNotAchieved, CameraOpenFailed
 
 MJPG = "MJPG"
 # the payload a capture hands back, as `describe()` names it
@@ -76,9 +76,8 @@ def open_capture(
     wrong_rate = abs(mode.fps - fps) > 0.01 * fps
     if wrong_fourcc or wrong_size or wrong_rate:
         cap.release()
-        raise CameraError(
+        raise CameraModeNotAchieved(
             device,
-            MODE_NOT_ACHIEVED,
             f"asked for MJPG {width}×{height} at {fps:g} fps, got {mode.fourcc} "
             f"{mode.width}×{mode.height} at {mode.fps:g} fps",
             hint,
@@ -89,13 +88,7 @@ def open_capture(
 def _open_v4l2(device: str, width: int, height: int, fps: float):
     cap = cv2.VideoCapture(int(device) if device.isdigit() else device, cv2.CAP_V4L2)
     if not cap.isOpened():
-        raise CameraError(
-            device,
-            OPEN_FAILED,
-            "V4L2 could not open the camera",
-            "Is it plugged in (`v4l2-ctl --list-devices`), may this user read it (group "
-            "video), is another program using it?",
-        )
+        raise CameraOpenFailed(device, "V4L2 could not open the camera")
     # the order matters: the pixel format decides which sizes and rates exist
     cap.set(cv2.CAP_PROP_FOURCC, cv2.VideoWriter_fourcc(*MJPG))
     cap.set(cv2.CAP_PROP_FRAME_WIDTH, width)
@@ -107,16 +100,15 @@ def _open_v4l2(device: str, width: int, height: int, fps: float):
 
 def _open_file(path: str):
     if not Path(path).is_file():
-        raise CameraError(
+        raise CameraOpenFailed(
             path,
-            OPEN_FAILED,
             "no such video file",
             "Give a /dev/video* device or an existing file in the rig file's [camera] device",
         )
     cap = cv2.VideoCapture(path, cv2.CAP_FFMPEG)
     if not cap.isOpened():
-        raise CameraError(
-            path, OPEN_FAILED, "OpenCV's FFMPEG backend cannot read this file", "Is it a video?"
+        raise CameraOpenFailed(
+            path, "OpenCV's FFMPEG backend cannot read this file", "Is it a video?"
         )
     raw = _fourcc(cap) == MJPG and cap.set(cv2.CAP_PROP_FORMAT, -1)
     count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))

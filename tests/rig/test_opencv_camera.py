@@ -130,7 +130,8 @@ def test_file_frames_are_the_files_own_jpeg_bytes_in_order(avi):
     xs = [_disc_x(s.payload.jpeg) for s in samples]
     assert all(b > a for a, b in zip(xs, xs[1:], strict=False))
     stats = camera.stats()
-    assert (stats.published, stats.dropped, stats.reencoded, stats.tables_inserted) == (N, 0, 0, 0)
+    assert (stats["published"], camera.dropped) == (N, 0)
+    assert (stats["reencoded"], stats["tables_inserted"]) == (0, 0)
     assert "the file's JPEG packets" in camera.describe()
 
 
@@ -138,7 +139,7 @@ def test_rate_from_the_timestamps_is_the_files_30_fps(avi):
     samples, camera = _replay(avi)
     gaps_ms = np.diff([s.log_time_ns for s in samples]) / 1e6
     assert gaps_ms == pytest.approx(np.full(N - 1, PERIOD_MS), abs=0.01)
-    assert camera.stats().measured_fps == pytest.approx(FPS, abs=0.01)
+    assert camera.measured_fps == pytest.approx(FPS, abs=0.01)
     assert "MJPG 1280×720 at 30 fps" in camera.describe()
 
 
@@ -160,7 +161,7 @@ def test_close_interrupts_a_paced_replay(avi):
     started = time.monotonic()
     camera.close()
     assert camera.wait_until_stopped(2) and time.monotonic() - started < 1.0
-    assert camera.stats().published < N
+    assert camera.stats()["published"] < N
 
 
 def test_missing_frames_are_counted_from_gaps_in_the_timestamps(avi, tmp_path):
@@ -169,8 +170,8 @@ def test_missing_frames_are_counted_from_gaps_in_the_timestamps(avi, tmp_path):
     samples, camera = _replay(gappy)
     stats = camera.stats()
     assert len(samples) == N - 4
-    assert (stats.missing, stats.unusable, stats.dropped) == (4, 0, 4)
-    assert stats.measured_fps < FPS
+    assert (stats["missing"], stats["unusable"], camera.dropped) == (4, 0, 4)
+    assert camera.measured_fps < FPS
     assert "4 missing" in camera.describe()
 
 
@@ -181,7 +182,7 @@ def test_frames_that_cannot_be_handed_on_are_counted(avi, tmp_path):
     samples, camera = _replay(broken)
     stats = camera.stats()
     assert len(samples) == N - 2
-    assert (stats.missing, stats.unusable, stats.dropped) == (0, 2, 2)
+    assert (stats["missing"], stats["unusable"], camera.dropped) == (0, 2, 2)
 
 
 def test_end_of_file_is_reported_as_its_own_fault(avi):
@@ -193,6 +194,7 @@ def test_end_of_file_is_reported_as_its_own_fault(avi):
     camera.connect()  # connecting again starts the file again
     camera.subscribe(again.append)
     assert camera.wait_until_stopped(20) and len(again) == N
+    assert camera.stats()["published"] == 2 * N  # counted since the camera was made
     with pytest.raises(VideoFileEnded):
         camera.subscribe(lambda sample: None)
     camera.close()
@@ -204,7 +206,7 @@ def test_a_file_replay_waits_for_its_first_subscriber(avi):
     assert not camera.wait_until_stopped(0.2)
     camera.check()  # waiting for a subscriber is not a stall
     camera.close()
-    assert camera.stats().published == 0
+    assert camera.stats()["published"] == 0
 
 
 def test_frames_without_huffman_tables_get_the_standard_ones():
@@ -227,7 +229,7 @@ def test_camera_inserts_the_tables_where_a_frame_lacks_them(avi, tmp_path):
     no_dht = tmp_path / "no_dht.avi"
     _rewrite_avi(avi, no_dht, {i: _strip_dht(f) for i, f in enumerate(written[:20])})
     samples, camera = _replay(no_dht)
-    assert camera.stats().tables_inserted == 20 and len(samples) == N
+    assert camera.stats()["tables_inserted"] == 20 and len(samples) == N
     for s in samples[:20:5]:
         img = cv2.imdecode(np.frombuffer(s.payload.jpeg, np.uint8), cv2.IMREAD_COLOR)
         assert img is not None and img.shape == (H, W, 3)
@@ -238,7 +240,7 @@ def test_decoded_frames_from_other_codecs_are_encoded_once_and_counted(tmp_path)
     path = tmp_path / "mpeg4.avi"
     _write_avi(path, n=8, fourcc="mp4v")
     samples, camera = _replay(path)
-    assert len(samples) == 8 and camera.stats().reencoded == 8
+    assert len(samples) == 8 and camera.stats()["reencoded"] == 8
     img = cv2.imdecode(np.frombuffer(samples[0].payload.jpeg, np.uint8), cv2.IMREAD_COLOR)
     assert img.shape == (H, W, 3)
     assert "encoded once to JPEG here" in camera.describe() and "8 re-encoded" in camera.describe()
@@ -331,9 +333,8 @@ def test_a_real_camera_delivers_its_own_jpeg_at_30_fps():
     finally:
         camera.close()
     print(camera.describe())
-    stats = camera.stats()
-    assert stats.timestamps == KERNEL and stats.reencoded == 0
-    assert stats.measured_fps == pytest.approx(FPS, rel=0.05)
+    assert camera.timestamps == KERNEL and camera.stats()["reencoded"] == 0
+    assert camera.measured_fps == pytest.approx(FPS, rel=0.05)
     for s in samples[::30]:
         img = cv2.imdecode(np.frombuffer(s.payload.jpeg, np.uint8), cv2.IMREAD_COLOR)
         assert img.shape == (H, W, 3)
