@@ -6,28 +6,23 @@ and publish times, which is the point of digitising it there.
 """
 
 from collections.abc import Callable
-from typing import Any
 
 from rig.errors import NotConnectedError
-from rig.features import Feature
-from rig.loadcell.errors import (
-    NO_COUNTS,
-    NOT_STREAMING,
-    SUBSCRIBER_FAILED,
-    TARE_TIMEOUT,
-    LoadCellError,
-)
-from rig.loadcell.tare import TareWindow
-from rig.publisher import Publisher
+from rig.interfaces import SensorBoard
+from rig.loadcell.base import TaredLoadCell
+from rig.loadcell.errors import LoadCellNoCounts, LoadCellNotStreaming
 from rig.samples import BoardReading, ForceReading, Sample
 
-FEATURES = (Feature("force_n", "float32", (), "N", "pulling force, tension positive"),)
 # board frames in a row without a count before the firmware is declared ADC-less (≈0.1 s)
 MISSING_SECONDS = 0.1
 
 
-class BoardAdcLoadCell:
+class BoardAdcLoadCell(TaredLoadCell):
     """Republishes the board's `loadcell_counts` on `/loadcell` as newtons.
+
+    It has no thread of its own: it runs on the board's reader thread, and a fault found
+    there (no counts, a failing subscriber) is stored for `check()`, never raised into
+    the board's reader.
 
     Args:
         board: the sensor board stream (connected first) whose BoardReading samples carry
@@ -37,106 +32,52 @@ class BoardAdcLoadCell:
         tare_samples: how many of the next board frames `tare()` averages.
     """
 
-    topic = "/loadcell"
-    message_type = ForceReading
-    features = FEATURES
-
     def __init__(
         self,
-        board,
+        board: SensorBoard,
         newtons_per_count: float,
         tare_counts: float = 0,
         *,
         tare_samples: int = 150,
     ) -> None:
+        super().__init__(tare_samples, tare_counts)
         self.board = board
         self.newtons_per_count = newtons_per_count
-        self.tare_samples = tare_samples
         self.name = "load cell on the sensor board"
-        self.rate_hz = float(getattr(board, "rate_hz", 150.0))
-        self._zero = float(tare_counts)
-        self._publisher = Publisher()
-        self._tare = TareWindow()
+        self.rate_hz = float(board.rate_hz)
         self._unsubscribe: Callable[[], None] | None = None
-        self._fault: BaseException | None = None
         self._missing_limit = max(1, round(MISSING_SECONDS * self.rate_hz))
         self._missing_run = 0
         self.readings = 0
         self.missing = 0  # board frames that came without a count
 
-    # --- lifecycle -------------------------------------------------------------------
+    # --- lifecycle (see rig.streaming.StreamingDevice) -------------------------------
 
-    def connect(self) -> None:
+    def _open(self) -> None:
         """Listen to the board, which must already be connected."""
-        if self._unsubscribe is not None:
-            return
         try:
             self._unsubscribe = self.board.subscribe(self._on_board)
         except NotConnectedError as e:
-            raise LoadCellError(
-                self.name,
-                NOT_STREAMING,
-                "the sensor board is not connected",
-                "Connect the board before the load cell (the rig connects them in that order)",
-            ) from e
-        self._fault = None
+            raise LoadCellNotStreaming(self.name, "the sensor board is not connected") from e
         self._missing_run = 0
 
-    def close(self) -> None:
+    def _close(self) -> None:
         if self._unsubscribe is not None:
             self._unsubscribe()
             self._unsubscribe = None
-        self._publisher.clear()
-
-    def __enter__(self) -> "BoardAdcLoadCell":
-        self.connect()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     # --- what callers use ------------------------------------------------------------
-
-    def subscribe(self, callback: Callable[[Any], None]) -> Callable[[], None]:
-        """Receive every reading, on the board's reader thread; keep the callback short."""
-        if self._unsubscribe is None:
-            raise NotConnectedError(self.name)
-        self.check()
-        return self._publisher.subscribe(callback)
-
-    def check(self) -> None:
-        """Raise the fault the board's thread stored here, if any."""
-        if self._fault is not None:
-            raise self._fault
 
     @property
     def tare_counts(self) -> float:
         return self._zero
 
-    @property
-    def taring(self) -> bool:
-        return self._tare.active
-
-    def tare(self, samples: int | None = None, timeout_s: float | None = None) -> None:
-        """Make the mean count of the next board frames the zero; block until it is set."""
-        if self._unsubscribe is None:
-            raise NotConnectedError(self.name)
-        self.check()
-        n = samples or self.tare_samples
-        timeout = timeout_s if timeout_s is not None else 1.0 + 2 * n / self.rate_hz
-        mean, got = self._tare.collect(n, timeout)
-        self.check()
-        if mean is None:
-            raise LoadCellError(
-                self.name,
-                TARE_TIMEOUT,
-                f"tare got {got} of {n} readings in {timeout:.1f} s",
-                "Is the sensor board streaming? `rig check` shows its rate",
-            )
-        self._zero = mean
-
     def counts_to_newtons(self, counts: float) -> float:
         return (counts - self._zero) * self.newtons_per_count
+
+    def stats(self) -> dict[str, int]:
+        """Readings published, and board frames that came without a count."""
+        return {"readings": self.readings, "missing": self.missing}
 
     def describe(self) -> str:
         return (
@@ -147,37 +88,28 @@ class BoardAdcLoadCell:
     # --- the board's reader thread ---------------------------------------------------
 
     def _on_board(self, sample: Sample) -> None:
-        # runs on the board's thread: store faults, never raise into its reader
+        if self.fault is not None:
+            return  # stopped: check() says why
+        try:
+            self._relay(sample)
+        except Exception as e:  # noqa: BLE001 - stored, re-raised by check()
+            self._fail(e)
+
+    def _relay(self, sample: Sample) -> None:
         payload = sample.payload
-        if self._fault is not None or not isinstance(payload, BoardReading):
+        if not isinstance(payload, BoardReading):
             return
         counts = payload.loadcell_counts
         if counts is None:
             self.missing += 1
             self._missing_run += 1
             if self._missing_run >= self._missing_limit:
-                self._fault = LoadCellError(
-                    self.name,
-                    NO_COUNTS,
-                    f"{self._missing_run} board frames in a row carry no load-cell count",
-                    "Flash the board firmware built with the bridge ADC and check its wiring, "
-                    'or set [loadcell] kind = "serial_amplifier" in the rig file',
+                raise LoadCellNoCounts(
+                    self.name, f"{self._missing_run} board frames in a row carry no load-cell count"
                 )
             return
         self._missing_run = 0
         self._tare.offer(counts)
         reading = ForceReading(force_n=self.counts_to_newtons(counts))
-        try:
-            self._publisher.publish(
-                Sample(self.topic, sample.log_time_ns, sample.publish_time_ns, reading)
-            )
-        except Exception as e:  # noqa: BLE001 - stored, re-raised by check()
-            self._fault = LoadCellError(
-                self.name,
-                SUBSCRIBER_FAILED,
-                f"a subscriber of {self.topic} raised {e!r}; the load cell stopped",
-                "Fix that subscriber, then close() and connect() again",
-            )
-            self._fault.__cause__ = e
-            return
+        self._publish(Sample(self.topic, sample.log_time_ns, sample.publish_time_ns, reading))
         self.readings += 1

@@ -17,10 +17,13 @@ from rig.loadcell import (
     BoardAdcLoadCell,
     LoadCellDisconnected,
     LoadCellError,
+    LoadCellNoCounts,
+    LoadCellNotStreaming,
+    LoadCellOpenFailed,
     LoadCellStalled,
+    LoadCellTareTimeout,
     SerialLoadCell,
 )
-from rig.loadcell.errors import NO_COUNTS, NOT_STREAMING, OPEN_FAILED, TARE_TIMEOUT
 from rig.loadcell.lines import LineSplitter, parse_reading
 from rig.publisher import Publisher
 from rig.samples import BoardReading, Sample
@@ -121,7 +124,8 @@ def test_board_adc_tare_without_samples_says_what_to_check(board):
     cell.connect()
     with pytest.raises(LoadCellError, match="got 0 of 5 readings") as raised:
         cell.tare(samples=5, timeout_s=0.05)
-    assert raised.value.code == TARE_TIMEOUT and "rig check" in raised.value.hint
+    assert isinstance(raised.value, LoadCellTareTimeout) and raised.value.code == 5
+    assert "rig check" in raised.value.hint
 
 
 def test_board_frames_without_counts_are_a_stored_fault_not_an_error_in_the_boards_thread(board):
@@ -131,7 +135,8 @@ def test_board_frames_without_counts_are_a_stored_fault_not_an_error_in_the_boar
         board.publish(None)
     with pytest.raises(LoadCellError, match="carry no load-cell count") as raised:
         cell.check()
-    assert raised.value.code == NO_COUNTS and "firmware" in raised.value.hint
+    assert isinstance(raised.value, LoadCellNoCounts) and raised.value.code == 2
+    assert "firmware" in raised.value.hint
     assert cell.missing == 15
 
 
@@ -139,7 +144,7 @@ def test_board_adc_needs_the_board_connected_first():
     cell = BoardAdcLoadCell(FakeBoard(), newtons_per_count=0.01)
     with pytest.raises(LoadCellError, match="board is not connected") as raised:
         cell.connect()
-    assert raised.value.code == NOT_STREAMING
+    assert isinstance(raised.value, LoadCellNotStreaming) and raised.value.code == 7
     with pytest.raises(NotConnectedError):
         cell.subscribe(lambda sample: None)
 
@@ -290,7 +295,8 @@ def test_serial_port_that_cannot_open_says_what_to_check(clock, tmp_path):
     cell = SerialLoadCell(str(tmp_path / "ttyUSB9"), 115_200, 1.0, clock)
     with pytest.raises(LoadCellError, match="cannot open the port") as raised:
         cell.connect()
-    assert raised.value.code == OPEN_FAILED and "plugged in" in raised.value.hint
+    assert isinstance(raised.value, LoadCellOpenFailed) and raised.value.code == 1
+    assert "plugged in" in raised.value.hint
 
 
 def test_simulator_entry_point_prints_a_port_the_driver_reads(clock):
