@@ -2,8 +2,9 @@
 
 Each pull is one controller-planned straight line (`set_position` with the drawn speed
 and acceleration, `wait=False`; docs/decisions/0003-xarm-pull-execution.md says why).
-A reader thread of our own follows the fast report socket: it publishes /arm/state,
-decides when the line has ended, and turns a stop we did not ask for into `fault`.
+A reader thread of our own (`rig.streaming.ThreadedDevice`) follows the fast report
+socket: it publishes /arm/state, decides when the line has ended, and turns a stop we did
+not ask for into `fault`.
 """
 
 import threading
@@ -13,12 +14,13 @@ from typing import Literal
 
 from rig.errors import ConfigError, LimitError, NotConnectedError, RigError
 from rig.features import Feature
-from rig.interfaces import Clock, Unsubscribe
+from rig.interfaces import Clock
 from rig.safety import MotionCheck
 from rig.samples import ArmState, Sample
+from rig.streaming import ThreadedDevice
 from rig.xarm import sdk
 from rig.xarm.errors import XArmError, link_lost
-from rig.xarm.report import RATES_HZ, ReportFrame, ReportReader
+from rig.xarm.report import RATES_HZ, ReportFrame, ReportSocket
 from rig.xarm.tracking import Ending, MotionWatch, arm_state, deadline_after, distance_mm
 from trajectories import Pose, Trajectory, plan_line
 
@@ -27,12 +29,13 @@ READY_DELAY_S = 0.1  # SDK issue #59: a move sent sooner after set_state(0) is i
 _WAIT_S = 3.0
 
 
-class XArm:
+class XArm(ThreadedDevice[ReportSocket]):
     """A uFactory xArm6 on `ip`, following checked straight lines; publishes /arm/state.
 
     `fault` holds the exception that ended the last motion (a controller error such as
-    C31, a lost link, a timeout). It is raised from the next `is_moving` poll (once, which
-    then reads False) and from every `move()` until `clear_fault()` or `reconnect()`.
+    C31, a lost link, a timeout) or that a subscriber of /arm/state raised. It is raised
+    from the next `is_moving` poll (once, which then reads False), from every `move()` and
+    every `check()` until `clear_fault()` or `reconnect()`.
     """
 
     topic = "/arm/state"
@@ -54,6 +57,7 @@ class XArm:
         tcp_load_com_mm: tuple[float, float, float] = (0.0, 0.0, 40.0),
         report_port: Literal[30003, 30000] = 30003,
     ) -> None:
+        super().__init__()
         if report_port not in RATES_HZ:
             raise ConfigError(
                 f"arm.report_port must be 30003 (100 Hz) or 30000 (250 Hz), not {report_port}"
@@ -74,84 +78,75 @@ class XArm:
         self._lock = threading.Lock()
         self._frames = threading.Condition(self._lock)
         self._api = None
-        self._reader: ReportReader | None = None
+        self._info: dict[str, str] = {}
         self._latest: ReportFrame | None = None
         self._motion: MotionWatch | None = None
         self._last_target: Pose | None = None
-        self._fault: BaseException | None = None
         self._fault_polled = False
-        self._subscribers: list[Callable[[Sample], None]] = []
-        self._subscriber_error: BaseException | None = None
+        self._reports = self._moves = self._faults = 0
 
     # --- lifecycle ---------------------------------------------------------------------
-
-    def connect(self) -> None:
-        """Connect, enable, position mode, payload and collision sensitivity; ready to move."""
-        if self._api is not None:
-            return
-        self._api = sdk.open_sdk(self.ip)
-        try:
-            self._reader = ReportReader(
-                self.ip, self.report_port, self.clock.now_ns, self._on_frame, self._on_reader_end
-            )
-            self._reader.start()
-            self._start_up()
-        except BaseException:
-            self._teardown()
-            raise
+    # connect(): open the SDK and the report socket, start the reader, then the start-up
+    # sequence (enable, position mode, payload, collision sensitivity): ready to move
 
     def close(self) -> None:
         """Stop a motion (queued moves outlive the script: issue #122); disconnect."""
-        if self._api is None:
+        if not self._connected:
             return
         try:
             with self._lock:
-                frame, fault = self._latest, self._fault
-            if fault is None and (self._motion is not None or (frame and frame.state in (0, 1, 3))):
+                frame, fault = self._latest, self.fault
+            moving = self._motion is not None or (frame and frame.state in (0, 1, 3))
+            if moving and not _is_link_fault(fault):
                 self.stop()
         finally:
-            self._teardown()
+            super().close()
 
     def reconnect(self) -> None:
-        """Drop the SDK connection and connect afresh; only between trials, operator confirmed."""
-        self._teardown()
+        """Drop the SDK connection and connect afresh; only between trials, operator confirmed.
+
+        Subscribers of /arm/state stay subscribed.
+        """
+        self._connected = False
+        self._close()
         self.connect()
 
     def clear_fault(self) -> None:
         """Clear a controller fault (C31) and make the arm ready; the operator confirms first."""
         api = self._require()
-        with self._lock:
-            fault = self._fault
+        fault = self.fault
         if _is_link_fault(fault):
             raise fault
         sdk.enable(api)
         self._make_ready(api)
         with self._lock:
-            self._fault, self._fault_polled = None, False
-
-    def __enter__(self) -> "XArm":
-        self.connect()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
+            self._clear_fault()
+            self._fault_polled = False
 
     @property
     def sdk(self):
         """The connected `XArmAPI`, for `XArmOutput`, which shares this connection."""
         return self._require()
 
-    @property
-    def fault(self) -> BaseException | None:
-        return self._fault
+    def info(self) -> dict[str, str]:
+        """Firmware version, serial numbers and SDK version, read at connect (empty before)."""
+        return dict(self._info)
 
-    def describe(self) -> dict[str, str]:
-        """Firmware version, serial numbers and SDK version, for `rig check` and session.json."""
-        return {
-            "ip": self.ip,
-            **sdk.describe(self._require()),
-            "report_port": str(self.report_port),
-        }
+    def describe(self) -> str:
+        """The controller found (firmware, serial numbers), the SDK, and the report stream."""
+        info = self._info
+        if not info:
+            return f"xArm at {self.ip}, not connected"
+        return (
+            f"xArm at {self.ip}: firmware {info['firmware']}, robot {info['robot_sn']}, "
+            f"control box {info['control_box_sn']}, {info['axis']} axes; "
+            f"xarm-python-sdk {info['sdk']}; /arm/state from port {self.report_port} at "
+            f"{self.rate_hz:g} Hz"
+        )
+
+    def stats(self) -> dict[str, int]:
+        """Reports read, lines sent to the controller, and faults stored."""
+        return {"reports": self._reports, "moves": self._moves, "faults": self._faults}
 
     # --- motion ------------------------------------------------------------------------
 
@@ -192,6 +187,7 @@ class XArm:
             last_seq = self._latest.seq if self._latest else 0
             watch.accept(last_seq, time.monotonic(), self.clock.now_ns())
             self._last_target = end
+            self._moves += 1
 
     @property
     def is_moving(self) -> bool:
@@ -199,8 +195,8 @@ class XArm:
         if self._api is None:
             return False
         with self._lock:
-            if self._fault is None and not self._api.connected:
-                self._set_fault(link_lost("the SDK's control socket closed"))
+            if self.fault is None and not self._api.connected:
+                self._store_fault(link_lost("the SDK's control socket closed"))
             self._raise_pending(for_move=False)
             return self._motion is not None
 
@@ -232,20 +228,70 @@ class XArm:
             raise ConfigError("this XArm was made without a home pose: pass home=")
         self.move(plan_line(self.pose(), self.home, speed_mm_s, acceleration_mm_s2))
 
-    # --- the stream --------------------------------------------------------------------
+    # --- the reader (see rig.streaming.ThreadedDevice) ---------------------------------
 
-    def subscribe(self, callback: Callable[[Sample], None]) -> Unsubscribe:
-        if self._api is None:
-            raise NotConnectedError(self.name)
+    def _open_transport(self) -> ReportSocket:
+        api = sdk.open_sdk(self.ip)
+        try:
+            report = ReportSocket(self.ip, self.report_port, self.clock.now_ns).open()
+        except BaseException:
+            api.disconnect()
+            raise
+        self._api = api
+        self._info = {"ip": self.ip, **sdk.describe(api), "report_port": str(self.report_port)}
+        return report
+
+    def _open(self) -> None:
+        try:
+            super()._open()
+        except BaseException:
+            self._disconnect()
+            raise
+
+    def _await_ready(self, report: ReportSocket) -> None:
+        self._start_up()
+
+    def _read_once(self, report: ReportSocket, stop: threading.Event) -> None:
+        frame = report.read_frame(stop)
+        if frame is not None:
+            self._on_frame(frame)
+
+    def _interrupt(self, report: ReportSocket) -> None:
+        report.interrupt()
+
+    def _release(self, report: ReportSocket) -> None:
+        report.close()
+
+    def _close(self) -> None:
+        super()._close()
+        self._disconnect()
+
+    def _disconnect(self) -> None:
+        api = self._api
+        if api is not None:
+            api.disconnect()
         with self._lock:
-            self._subscribers.append(callback)
+            self._api = None
+            self._latest = None
+            self._motion = None
+            self._fault_polled = False
+            self._frames.notify_all()
 
-        def unsubscribe() -> None:
-            with self._lock:
-                if callback in self._subscribers:
-                    self._subscribers.remove(callback)
+    def _fail(self, error: BaseException) -> None:
+        """The report reader ended (EOF, a second of silence, a bad frame): no motion is
+        followed any more, and whoever waits for a frame hears of it at once."""
+        with self._lock:
+            self._motion = None
+            self._store_fault(error)
+            self._frames.notify_all()
 
-        return unsubscribe
+    def _store_fault(self, fault: BaseException) -> bool:
+        """Store the first fault; the caller holds the lock."""
+        if not super()._store_fault(fault):
+            return False
+        self._fault_polled = False
+        self._faults += 1
+        return True
 
     # --- start-up ----------------------------------------------------------------------
 
@@ -283,6 +329,7 @@ class XArm:
     # --- the reader thread -------------------------------------------------------------
 
     def _on_frame(self, frame: ReportFrame) -> None:
+        self._reports += 1
         with self._lock:
             self._latest = frame
             self._frames.notify_all()
@@ -290,7 +337,7 @@ class XArm:
             ending = watch.update(frame) if watch is not None else None
         if ending is not None:
             self._finish(watch, ending)
-        self._publish(frame, watch if ending is None else None)
+        self._publish_state(frame, watch if ending is None else None)
 
     def _finish(self, watch: MotionWatch, ending: Ending) -> None:
         fault = None
@@ -313,20 +360,12 @@ class XArm:
             if self._motion is watch:
                 self._motion = None
             if fault is not None:
-                self._set_fault(fault)
+                self._store_fault(fault)
 
-    def _on_reader_end(self, error: BaseException) -> None:
-        with self._lock:
-            self._motion = None
-            self._set_fault(error)
-            self._frames.notify_all()
-
-    def _publish(self, frame: ReportFrame, watch: MotionWatch | None) -> None:
-        with self._lock:
-            subscribers = list(self._subscribers)
-            fault = self._fault
-        if not subscribers:
+    def _publish_state(self, frame: ReportFrame, watch: MotionWatch | None) -> None:
+        if not self.has_subscribers:
             return
+        fault = self.fault
         if watch is not None:
             commanded = watch.commanded(frame.received_ns)
         else:
@@ -336,12 +375,11 @@ class XArm:
             error = fault.code
         payload = arm_state(frame, commanded, int(error))
         sample = Sample(self.topic, frame.received_ns, frame.received_ns, payload)
-        for callback in subscribers:
-            try:
-                callback(sample)
-            except Exception as e:  # noqa: BLE001 - kept and re-raised to the runner
-                with self._lock:
-                    self._subscriber_error = self._subscriber_error or e
+        try:
+            self._publish(sample)
+        except Exception as e:  # noqa: BLE001 - kept for the runner; the reader keeps watching
+            with self._lock:
+                self._store_fault(e)
 
     # --- helpers -----------------------------------------------------------------------
 
@@ -350,48 +388,28 @@ class XArm:
             raise NotConnectedError(self.name)
         return self._api
 
-    def _set_fault(self, fault: BaseException) -> None:
-        """Store the first fault; the caller holds the lock."""
-        if self._fault is None:
-            self._fault, self._fault_polled = fault, False
-
     def _raise_pending(self, for_move: bool) -> None:
-        """Raise a stored fault or subscriber error; the caller holds the lock."""
-        if self._subscriber_error is not None:
-            error, self._subscriber_error = self._subscriber_error, None
-            raise error
-        if self._fault is not None and (for_move or not self._fault_polled):
+        """Raise the stored fault (for `is_moving`, once); the caller holds the lock."""
+        fault = self.fault
+        if fault is not None and (for_move or not self._fault_polled):
             self._fault_polled = True
-            raise self._fault
+            raise fault
 
     def _wait_frame(self, predicate: Callable[[ReportFrame], bool]) -> ReportFrame | None:
         """The latest frame once it satisfies `predicate` (None after 3 s); raises a link fault."""
 
         def done() -> bool:
             latest = self._latest
-            return _is_link_fault(self._fault) or (latest is not None and predicate(latest))
+            return _is_link_fault(self.fault) or (latest is not None and predicate(latest))
 
         with self._frames:
             self._frames.wait_for(done, timeout=_WAIT_S)
-            if _is_link_fault(self._fault):
-                raise self._fault
+            fault = self.fault
+            if _is_link_fault(fault):
+                raise fault
             if self._latest is None:
                 raise link_lost(f"no report on port {self.report_port} within {_WAIT_S:g} s")
             return self._latest if predicate(self._latest) else None
-
-    def _teardown(self) -> None:
-        reader, api = self._reader, self._api
-        self._reader = None
-        if reader is not None:
-            reader.close()
-        if api is not None:
-            api.disconnect()
-        with self._lock:
-            self._api = None
-            self._latest = None
-            self._motion = None
-            self._fault, self._fault_polled = None, False
-            self._frames.notify_all()
 
 
 def _is_link_fault(fault: BaseException | None) -> bool:

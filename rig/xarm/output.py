@@ -41,6 +41,7 @@ class XArmOutput:
         self.name = name
         self._connected = False
         self._engaged = False
+        self._writes = 0
 
     def connect(self) -> None:
         """Tell the controller to leave this output alone when the arm stops."""
@@ -59,6 +60,18 @@ class XArmOutput:
 
     def close(self) -> None:
         self._connected = False
+
+    def check(self) -> None:
+        """An output stores no fault of its own: a failed write raises at once."""
+
+    def stats(self) -> dict[str, int]:
+        return {"writes": self._writes}
+
+    def describe(self) -> str:
+        where = "control box" if self.kind == "xarm_controller_gpio" else "tool flange"
+        pin = _pin_name(self.kind, self.pin)
+        level = "high" if self.active_high else "low"
+        return f"{pin} on the xArm's {where}, active {level}; the arm's stops leave it alone"
 
     def __enter__(self) -> "XArmOutput":
         self.connect()
@@ -91,9 +104,16 @@ class XArmOutput:
             action = f"set_tgpio_digital({self.pin}, {level}) for the {self.name}"
             sdk.call(action, api.set_tgpio_digital, self.pin, level, sync=False)
         self._engaged = engaged
+        self._writes += 1
 
     def _api(self):
         try:
             return self.arm.sdk
         except NotConnectedError:
             raise NotConnectedError(f"the xArm that the {self.name} is wired to") from None
+
+
+def _pin_name(kind: Kind, pin: int) -> str:
+    if kind == "xarm_tool_gpio":
+        return f"TO{pin}"
+    return f"CO{pin}" if pin < 8 else f"DO{pin - 8}"

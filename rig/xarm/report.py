@@ -1,4 +1,4 @@
-"""The controller's fast report socket (30003 at 100 Hz or 30000 at 250 Hz), on its own thread.
+"""The controller's fast report socket (30003 at 100 Hz or 30000 at 250 Hz), read by the XArm.
 
 We read it ourselves instead of through the SDK: the SDK's own report thread keeps the
 5 Hz "rich" socket it needs for error codes, its callbacks run on its thread (where we
@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from rig.xarm.errors import XArmError, link_lost
+from rig.xarm.errors import link_lost
 
 RATES_HZ = {30003: 100.0, 30000: 250.0}
 
@@ -53,34 +53,22 @@ def parse_frame(port: int, data: bytes) -> tuple[int, int, int, tuple, int | Non
     return state_mode & 0x0F, state_mode >> 4, cmdnum, pose, stamp
 
 
-class ReportReader:
-    """Reads one report socket on its own thread and hands every frame to `on_frame`.
+class ReportSocket:
+    """One report socket, read frame by frame on the XArm's reader thread.
 
-    Whatever ends the thread other than `close()` (EOF, a second of silence, a bad
-    frame, an exception in `on_frame`) is stored in `error` and passed to `on_end`, so the
-    owner can re-raise it; nothing is swallowed.
+    `read_frame` raises a link fault (EOF, a second of silence, a frame of a wrong size)
+    and returns None when the reader was told to stop (or a frame had no finite pose).
     """
 
-    def __init__(
-        self,
-        ip: str,
-        port: int,
-        now_ns: Callable[[], int],
-        on_frame: Callable[[ReportFrame], None],
-        on_end: Callable[[BaseException], None],
-    ) -> None:
+    def __init__(self, ip: str, port: int, now_ns: Callable[[], int]) -> None:
         if port not in _LAYOUT:
             raise ValueError(f"report port must be one of {sorted(_LAYOUT)}, not {port}")
         self.ip, self.port = ip, port
         self._now_ns = now_ns
-        self._on_frame = on_frame
-        self._on_end = on_end
-        self._closing = threading.Event()
         self._sock: socket.socket | None = None
-        self._thread: threading.Thread | None = None
-        self.error: BaseException | None = None
+        self._seq = 0
 
-    def start(self) -> None:
+    def open(self) -> "ReportSocket":
         try:
             # an explicit timeout: the SDK sets a process-wide default of 1 s
             sock = socket.create_connection((self.ip, self.port), timeout=3.0)
@@ -88,72 +76,57 @@ class ReportReader:
             raise link_lost(f"cannot open report port {self.ip}:{self.port}: {e}") from e
         sock.settimeout(_POLL_S)
         self._sock = sock
-        self._thread = threading.Thread(
-            target=self._run, name=f"xarm-report-{self.port}", daemon=True
-        )
-        self._thread.start()
+        return self
 
-    def close(self) -> None:
-        self._closing.set()
+    def interrupt(self) -> None:
+        """Wake a read in progress (it then sees its stop); from any thread."""
         if self._sock is not None:
             with contextlib.suppress(OSError):  # already gone: the peer closed first
                 self._sock.shutdown(socket.SHUT_RDWR)
+
+    def close(self) -> None:
+        if self._sock is not None:
             self._sock.close()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=5.0)
 
-    def _run(self) -> None:
-        seq = 0
-        try:
-            while not self._closing.is_set():
-                size = struct.unpack(">I", self._read(4))[0]
-                if not _MIN_SIZE[self.port] <= size <= _MAX_SIZE:
-                    raise link_lost(f"report frame of {size} bytes on port {self.port}")
-                data = self._read(size - 4)
-                received_ns, received_s = self._now_ns(), time.monotonic()
-                seq += 1
-                state, mode, cmdnum, pose, stamp = parse_frame(self.port, b"\0\0\0\0" + data)
-                if not all(math.isfinite(v) for v in pose):
-                    continue  # the SDK filters these too: keep the last good pose
-                self._on_frame(
-                    ReportFrame(seq, received_ns, received_s, state, mode, cmdnum, pose, stamp)
-                )
-        except _Closed:
-            return
-        except BaseException as e:  # noqa: BLE001 - stored and re-raised by the owner
-            if self._closing.is_set():
-                return
-            self.error = e if isinstance(e, XArmError) else _wrap(e, self.port)
-            self._on_end(self.error)
+    def read_frame(self, stop: threading.Event) -> ReportFrame | None:
+        data = self._read(4, stop)
+        if data is None:
+            return None
+        size = struct.unpack(">I", data)[0]
+        if not _MIN_SIZE[self.port] <= size <= _MAX_SIZE:
+            raise link_lost(f"report frame of {size} bytes on port {self.port}")
+        data = self._read(size - 4, stop)
+        if data is None:
+            return None
+        received_ns, received_s = self._now_ns(), time.monotonic()
+        self._seq += 1
+        state, mode, cmdnum, pose, stamp = parse_frame(self.port, b"\0\0\0\0" + data)
+        if not all(math.isfinite(v) for v in pose):
+            return None  # the SDK filters these too: keep the last good pose
+        return ReportFrame(self._seq, received_ns, received_s, state, mode, cmdnum, pose, stamp)
 
-    def _read(self, n: int) -> bytes:
+    def _read(self, n: int, stop: threading.Event) -> bytes | None:
+        if self._sock is None:
+            raise link_lost(f"report port {self.port} is not open")
         chunks, got, silent_since = [], 0, time.monotonic()
         while got < n:
-            if self._closing.is_set():
-                raise _Closed
+            if stop.is_set():
+                return None
             try:
                 chunk = self._sock.recv(n - got)
             except TimeoutError:
                 if time.monotonic() - silent_since > _SILENCE_S:
                     raise link_lost(f"no report on port {self.port} for {_SILENCE_S:g} s") from None
                 continue
+            except OSError as e:
+                if stop.is_set():
+                    return None  # shut down by interrupt()
+                raise link_lost(f"report port {self.port}: {e}") from e
             if not chunk:
-                raise (
-                    _Closed
-                    if self._closing.is_set()
-                    else link_lost("the controller closed the report socket")
-                )
+                if stop.is_set():
+                    return None
+                raise link_lost("the controller closed the report socket")
             chunks.append(chunk)
             got += len(chunk)
             silent_since = time.monotonic()
         return b"".join(chunks)
-
-
-class _Closed(Exception):
-    """close() was called: end the thread quietly."""
-
-
-def _wrap(e: BaseException, port: int) -> BaseException:
-    if isinstance(e, OSError):
-        return link_lost(f"report port {port}: {e}")
-    return e

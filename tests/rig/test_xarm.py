@@ -201,6 +201,11 @@ def test_a_stop_ends_a_waiting_sdk_call_with_minus_9(fake):
 
 def test_the_backend_satisfies_the_protocols_and_refuses_before_connect(fake):
     arm = XArm(fake.host, motion_check(WORKSPACE), MonotonicClock())
+    assert "not connected" in arm.describe() and arm.stats() == {
+        "reports": 0,
+        "moves": 0,
+        "faults": 0,
+    }
     valve = XArmOutput(arm, "xarm_controller_gpio", 0, name="gripper valve")
     assert isinstance(arm, Arm) and isinstance(arm, Stream) and isinstance(valve, DigitalOutput)
     assert arm.topic == "/arm/state" and arm.message_type is ArmState and arm.rate_hz >= 100
@@ -228,9 +233,10 @@ def test_connect_runs_the_start_up_sequence(arm, fake):
     assert (fake.enabled, fake.mode, fake.state, fake.error_code) == (True, 0, 2, 0)
     assert fake.collision_sensitivity == 3
     assert fake.tcp_load == pytest.approx((0.35, 0.0, 0.0, 40.0))
-    info = arm.describe()
+    info = arm.info()
     assert info["firmware"] == "2.6.108" and info["robot_sn"] == "XS1304K21B42"
     assert info["sdk"] == "1.18.4"
+    assert "firmware 2.6.108" in arm.describe() and "XS1304K21B42" in arm.describe()
     assert arm.pose().as_list() == pytest.approx(HOME.as_list(), abs=1e-3)
 
 
