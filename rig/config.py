@@ -54,6 +54,9 @@ class XArmConfig(_Section):
     tcp_load_com_mm: tuple[float, float, float] = (0.0, 0.0, 40.0)
     # 30003 gives /arm/state at 100 Hz, 30000 at 250 Hz with controller timestamps
     report_port: Literal[30003, 30000] = 30003
+    # the controller's is 502; a simulated controller listens where root is not needed. The
+    # SDK also opens the port after it for one kind of request, hence at most 65534.
+    control_port: int = Field(502, ge=1, le=65534, description="the controller's TCP port")
 
 
 class SimBoardConfig(_Section):

@@ -55,6 +55,7 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None) -> Rig:
         tcp_load_kg=a.tcp_load_kg,
         tcp_load_com_mm=a.tcp_load_com_mm,
         report_port=a.report_port,
+        control_port=a.control_port,
     )
     o = config.outputs
     valve = XArmOutput(arm, o.valve.kind, o.valve.pin, o.valve.active_high, name="gripper valve")

@@ -35,7 +35,8 @@ class XArm(ThreadedDevice[ReportSocket]):
     `fault` holds the exception that ended the last motion (a controller error such as
     C31, a lost link, a timeout) or that a subscriber of /arm/state raised. It is raised
     from the next `is_moving` poll (once, which then reads False), from every `move()` and
-    every `check()` until `clear_fault()` or `reconnect()`.
+    every `check()` until `clear_fault()` or `reconnect()`. `control_port` is the
+    controller's (502); a simulated controller may listen on another.
     """
 
     topic = "/arm/state"
@@ -56,6 +57,7 @@ class XArm(ThreadedDevice[ReportSocket]):
         tcp_load_kg: float = 0.35,
         tcp_load_com_mm: tuple[float, float, float] = (0.0, 0.0, 40.0),
         report_port: Literal[30003, 30000] = 30003,
+        control_port: int = sdk.CONTROL_PORT,
     ) -> None:
         super().__init__()
         if report_port not in RATES_HZ:
@@ -73,6 +75,7 @@ class XArm(ThreadedDevice[ReportSocket]):
         self.tcp_load_kg = float(tcp_load_kg)
         self.tcp_load_com_mm = tuple(float(v) for v in tcp_load_com_mm)
         self.report_port = report_port
+        self.control_port = control_port
         self.rate_hz = RATES_HZ[report_port]
         self._check = motion_check
         self._lock = threading.Lock()
@@ -136,7 +139,7 @@ class XArm(ThreadedDevice[ReportSocket]):
         """The controller found (firmware, serial numbers), the SDK, and the report stream."""
         info = self._info
         if not info:
-            return f"xArm at {self.ip}, not connected"
+            return f"xArm at {self.ip} (control port {self.control_port}), not connected"
         return (
             f"xArm at {self.ip}: firmware {info['firmware']}, robot {info['robot_sn']}, "
             f"control box {info['control_box_sn']}, {info['axis']} axes; "
@@ -231,7 +234,7 @@ class XArm(ThreadedDevice[ReportSocket]):
     # --- the reader (see rig.streaming.ThreadedDevice) ---------------------------------
 
     def _open_transport(self) -> ReportSocket:
-        api = sdk.open_sdk(self.ip)
+        api = sdk.open_sdk(self.ip, self.control_port)
         try:
             report = ReportSocket(self.ip, self.report_port, self.clock.now_ns).open()
         except BaseException:

@@ -1,17 +1,25 @@
 """The few things we do with xarm-python-sdk itself: open it lazily, and check its return codes."""
 
 import socket
+import threading
 from collections.abc import Callable
 
 from rig.xarm.errors import XArmError, controller_error, sdk_error
+
+CONTROL_PORT = 502  # the controller's; a simulated one listens where root is not needed
 
 # clean_error()/clean_warn() hand back the raw reply status: 1 or 2 while an error or a
 # warning is still latched (an E-stop still pressed). The error check that follows the
 # start-up sequence says which, with its own hint, so these two do not fail on their own.
 LATCHED = (0, 1, 2)
+# The SDK takes no control port: `connect()` reads the module-wide constant
+# XCONF.SocketConf.TCP_CONTROL_PORT (xarm/x3/base.py; its second socket uses the port + 1).
+# We set it for the length of one connect and put it back, under this lock, so that two
+# arms connecting at once from two threads never open each other's port.
+_CONTROL_PORT_LOCK = threading.Lock()
 
 
-def open_sdk(ip: str):
+def open_sdk(ip: str, control_port: int = CONTROL_PORT):
     """Connect an `XArmAPI` to `ip`; raise XArmError when the controller cannot be reached.
 
     The SDK is imported here and nowhere else: importing it prints its version and makes a
@@ -21,6 +29,7 @@ def open_sdk(ip: str):
     explicitly; a report socket it reopens later sets the default again, which we cannot
     prevent without patching it).
     """
+    from xarm.core.config.x_config import XCONF
     from xarm.wrapper import XArmAPI
 
     # forbid_uds: otherwise the SDK silently talks to /tmp/xarmcontroller_uds_502 whenever
@@ -29,14 +38,21 @@ def open_sdk(ip: str):
     api = XArmAPI(ip, is_radian=False, forbid_uds=True, do_not_open=True)
     previous = socket.getdefaulttimeout()
     try:
-        api.connect()
+        with _CONTROL_PORT_LOCK:
+            sdk_port = XCONF.SocketConf.TCP_CONTROL_PORT
+            XCONF.SocketConf.TCP_CONTROL_PORT = control_port
+            try:
+                api.connect()
+            finally:
+                XCONF.SocketConf.TCP_CONTROL_PORT = sdk_port
         return api
     except Exception as e:  # noqa: BLE001 - the SDK raises bare Exception on a failed connect
         api.disconnect()
+        where = ip if control_port == CONTROL_PORT else f"{ip} port {control_port}"
         raise XArmError(
             -1,
             "sdk",
-            f"cannot connect to the controller at {ip}: {e}",
+            f"cannot connect to the controller at {where}: {e}",
             hint=f"check that the control box is on and that `ping {ip}` answers, that the "
             "arm's IP in the rig file is right, and that no other program (xArm Studio) "
             "holds the arm",

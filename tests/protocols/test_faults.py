@@ -300,27 +300,6 @@ def test_ctrl_c_during_a_pull_stops_the_arm_and_journals_why(tmp_path, signum, r
 # --- the real xArm driver on the loopback fake controller ---------------------------
 
 
-@pytest.fixture(scope="module")
-def xarm_control_port():
-    """502 where we may bind it (root); else 50200, with the SDK's constant patched to match."""
-    import socket
-
-    probe = socket.socket()
-    try:
-        probe.bind(("127.0.0.90", 502))
-        yield 502
-        return
-    except PermissionError:
-        pass
-    finally:
-        probe.close()
-    from xarm.core.config.x_config import XCONF
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(XCONF.SocketConf, "TCP_CONTROL_PORT", 50200)
-        yield 50200
-
-
 class FakeSilentStream:
     """A stream this test does without (the fake controller has no sensors): it never publishes."""
 
@@ -346,7 +325,7 @@ class FakeSilentStream:
         return lambda: None
 
 
-def _xarm_run(tmp_path, host: str, port: int):
+def _xarm_run(tmp_path, host: str):
     from pathlib import Path
 
     from acquisition import create_session
@@ -362,10 +341,14 @@ def _xarm_run(tmp_path, host: str, port: int):
     config, _ = load_rig(Path(__file__).parents[2] / "rigs" / "lab.toml")
     # the silent sensor streams must not trip the stall watchdog before the signal comes
     config = config.model_copy(update={"qa": config.qa.model_copy(update={"stall_timeout_s": 60})})
-    fake = FakeXArm(host, port).start()
+    fake = FakeXArm(host).start()
     clock = MonotonicClock()
     arm = XArm(
-        host, motion_check(config.workspace.to_workspace()), clock, config.motion.home.to_pose()
+        host,
+        motion_check(config.workspace.to_workspace()),
+        clock,
+        config.motion.home.to_pose(),
+        control_port=fake.control_port,  # unprivileged: no root needed
     )
     outputs = config.outputs
     rig = Rig(
@@ -390,9 +373,7 @@ def _xarm_run(tmp_path, host: str, port: int):
 @pytest.mark.parametrize(
     ("signum", "reason"), [(signal.SIGINT, "Ctrl-C"), (signal.SIGTERM, "SIGTERM")]
 )
-def test_ctrl_c_and_sigterm_stop_the_xarm_on_the_fake_controller(
-    tmp_path, capsys, xarm_control_port, signum, reason
-):
+def test_ctrl_c_and_sigterm_stop_the_xarm_on_the_fake_controller(tmp_path, capsys, signum, reason):
     import socket
     import threading
 
@@ -400,7 +381,7 @@ def test_ctrl_c_and_sigterm_stop_the_xarm_on_the_fake_controller(
 
     host = "127.0.0.91" if signum == signal.SIGINT else "127.0.0.92"
     before = socket.getdefaulttimeout()
-    fake, prepared = _xarm_run(tmp_path, host, xarm_control_port)
+    fake, prepared = _xarm_run(tmp_path, host)
     runner = prepared.runner
     sent = {}
 

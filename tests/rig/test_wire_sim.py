@@ -1,10 +1,9 @@
 """Every real driver against its simulator on the real transport, through `rig run`.
 
-The fake xArm controller binds 127.0.0.2's control port 502: that needs root, which
-these test machines give; elsewhere the module is skipped with the reason.
+The fake xArm controller listens on 127.0.0.2 on an unprivileged control port, which the
+wire-level rig file gives the driver: none of this needs root.
 """
 
-import os
 import time
 from pathlib import Path
 
@@ -20,8 +19,6 @@ from rig.config import load_rig
 from rig.factory import wire_simulators
 from rig.sim import draw_specimens
 from rig.sim.wire.wire_rig import WIRE_SIM_STALL_TIMEOUT_S
-
-pytestmark = pytest.mark.skipif(os.geteuid() != 0, reason="the fake xArm listens on port 502")
 
 HOST = "127.0.0.2"
 

@@ -1,8 +1,9 @@
 """The xArm backend: the real xarm-python-sdk against the loopback fake controller.
 
-Every fake gets a loopback address of its own (the SDK's report ports are fixed). Waits
-poll real conditions with a deadline; nothing sleeps and hopes. The hardware test at the
-end only reads; it runs with `pytest -m hardware` and RIG_XARM_IP set.
+Every fake gets a loopback address of its own (the SDK's report ports are fixed) and
+listens on its unprivileged control port, which the driver is given: no test needs root.
+Waits poll real conditions with a deadline; nothing sleeps and hopes. The hardware test
+at the end only reads; it runs with `pytest -m hardware` and RIG_XARM_IP set.
 """
 
 import ctypes
@@ -26,8 +27,10 @@ from rig.samples import ArmState
 from rig.sim.wire.fake_xarm import FakeXArm
 from rig.sim.wire.fake_xarm import wire as fake_wire
 from rig.sim.wire.fake_xarm.motion import Line
+from rig.sim.wire.fake_xarm.server import CONTROL_PORT
 from rig.xarm import XArm, XArmError, XArmOutput
 from rig.xarm.report import parse_frame
+from rig.xarm.sdk import open_sdk
 from trajectories import Pose, Workspace, plan_line
 
 HOME = Pose(350.0, 0.0, 250.0, 180.0, 0.0, 0.0)
@@ -63,25 +66,6 @@ def line(dx: float, speed: float = 60.0, accel: float = 300.0, start: Pose = HOM
     return plan_line(start, start.with_position(start.position + [dx, 0.0, 0.0]), speed, accel)
 
 
-@pytest.fixture(scope="session")
-def control_port():
-    """502 where we may bind it (root); else 50200, with the SDK's constant patched to match."""
-    probe = socket.socket()
-    try:
-        probe.bind((f"{_PREFIX}.1", 502))
-        yield 502
-        return
-    except PermissionError:
-        pass
-    finally:
-        probe.close()
-    from xarm.core.config.x_config import XCONF
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(XCONF.SocketConf, "TCP_CONTROL_PORT", 50200)
-        yield 50200
-
-
 @pytest.fixture(autouse=True)
 def default_socket_timeout():
     """The SDK sets a process-wide socket timeout; leave the process as we found it."""
@@ -91,14 +75,19 @@ def default_socket_timeout():
 
 
 @pytest.fixture
-def fake(control_port):
-    with FakeXArm(next(_hosts), control_port) as fake:
+def fake():
+    with FakeXArm(next(_hosts)) as fake:
         yield fake
+
+
+def make_arm(fake: FakeXArm, **kwargs) -> XArm:
+    """The driver for `fake`, on the fake's control port (the rig file's arm.control_port)."""
+    return XArm(fake.host, motion_check(WORKSPACE), MonotonicClock(), **kwargs)
 
 
 @pytest.fixture
 def arm(fake):
-    arm = XArm(fake.host, motion_check(WORKSPACE), MonotonicClock(), home=HOME)
+    arm = make_arm(fake, home=HOME, control_port=fake.control_port)
     arm.connect()
     yield arm
     arm.close()
@@ -148,15 +137,13 @@ def test_the_fake_binds_only_to_loopback():
         FakeXArm("192.168.1.200")
 
 
-def test_the_fake_runs_from_the_command_line(control_port):
+def test_the_fake_runs_from_the_command_line():
     host = next(_hosts)
     cmd = [sys.executable, "-m", "rig.sim.wire.fake_xarm", "--host", host]
-    proc = subprocess.Popen(
-        [*cmd, "--control-port", str(control_port)], stdout=subprocess.PIPE, text=True
-    )
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
     try:
         first = proc.stdout.readline()
-        assert f"on {host}: control {control_port}" in first and "30003 (100 Hz)" in first
+        assert f"on {host}: control {CONTROL_PORT}" in first and "30003 (100 Hz)" in first
         with socket.create_connection((host, 30003), timeout=2) as report:
             report.settimeout(2)
             assert len(report.recv(4)) == 4
@@ -166,9 +153,7 @@ def test_the_fake_runs_from_the_command_line(control_port):
 
 
 def test_a_stop_ends_a_waiting_sdk_call_with_minus_9(fake):
-    from xarm.wrapper import XArmAPI
-
-    api = XArmAPI(fake.host, is_radian=False, forbid_uds=True)
+    api = open_sdk(fake.host, fake.control_port)
     try:
         for call, args in (
             (api.motion_enable, (True,)),
@@ -200,7 +185,7 @@ def test_a_stop_ends_a_waiting_sdk_call_with_minus_9(fake):
 
 
 def test_the_backend_satisfies_the_protocols_and_refuses_before_connect(fake):
-    arm = XArm(fake.host, motion_check(WORKSPACE), MonotonicClock())
+    arm = make_arm(fake, control_port=fake.control_port)
     assert "not connected" in arm.describe() and arm.stats() == {
         "reports": 0,
         "moves": 0,
@@ -242,10 +227,21 @@ def test_connect_runs_the_start_up_sequence(arm, fake):
 
 def test_an_unreachable_controller_says_what_to_check():
     host = next(_hosts)  # nothing listens there
-    arm = XArm(host, motion_check(WORKSPACE), MonotonicClock())
+    arm = XArm(host, motion_check(WORKSPACE), MonotonicClock(), control_port=CONTROL_PORT)
     with pytest.raises(XArmError, match=f"ping {host}") as caught:
         arm.connect()
-    assert caught.value.code == -1
+    assert caught.value.code == -1 and f"port {CONTROL_PORT}" in str(caught.value)
+
+
+def test_the_driver_connects_on_the_rig_files_port_and_leaves_the_sdks_default(fake):
+    from xarm.core.config.x_config import XCONF
+
+    elsewhere = XArm(fake.host, motion_check(WORKSPACE), MonotonicClock())  # 502: nobody
+    with pytest.raises(XArmError, match="cannot connect"):
+        elsewhere.connect()
+    with make_arm(fake, control_port=fake.control_port) as arm:
+        assert arm.pose().as_list() == pytest.approx(HOME.as_list(), abs=1e-3)
+    assert XCONF.SocketConf.TCP_CONTROL_PORT == 502
 
 
 def test_a_180_mm_pull_at_20_mm_s_reaches_its_target_at_the_drawn_speed(arm, fake):
@@ -275,7 +271,7 @@ def test_a_180_mm_pull_at_20_mm_s_reaches_its_target_at_the_drawn_speed(arm, fak
 def test_arm_state_is_published_at_the_report_rate(fake, port, nominal_hz):
     poses = []
     fake.on_pose = poses.append  # the hook a physics coupling uses, on the fake's thread
-    with XArm(fake.host, motion_check(WORKSPACE), MonotonicClock(), report_port=port) as arm:
+    with make_arm(fake, report_port=port, control_port=fake.control_port) as arm:
         samples = []
         arm.subscribe(samples.append)
         arm.move(line(-30.0))
@@ -397,8 +393,6 @@ def test_a_real_arm_reports_its_version_and_pose():
     ip = os.environ.get("RIG_XARM_IP")
     if not ip:
         pytest.skip("set RIG_XARM_IP to the controller's address")
-    from rig.xarm.sdk import open_sdk
-
     api = open_sdk(ip)
     try:
         assert api.connected and api.version_number >= (1, 8, 6)

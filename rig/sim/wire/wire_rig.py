@@ -32,6 +32,7 @@ from rig.sim.twins.board import SimSensorBoard
 from rig.sim.twins.camera import SimCamera
 from rig.sim.wire.board_source import LOADCELL_NOISE_COUNTS, NEWTONS_PER_COUNT
 from rig.sim.wire.fake_xarm import FakeXArm
+from rig.sim.wire.fake_xarm.server import CONTROL_PORT
 from rig.sim.wire.pty_board import PtyBoard
 
 VALVE_PIN, MAGNET_PIN = 0, 1
@@ -94,7 +95,9 @@ class WireSimRig:
     """Start the fake xArm, the pty board and the camera file; give the rig file for them.
 
     Use as a context manager. `host` must be a 127.0.0.N address of its own: the SDK's
-    report ports are fixed, so two fakes cannot share one address.
+    report ports are fixed, so two fakes cannot share one address. The fake controller
+    listens on `control_port`, unprivileged by default, and `rig_config()` tells the
+    driver so: nothing here needs root.
     """
 
     def __init__(
@@ -103,6 +106,7 @@ class WireSimRig:
         seed: int,
         specimens,
         host: str = "127.0.0.2",
+        control_port: int = CONTROL_PORT,
         workdir: Path | None = None,
         drift_ppm: float = 2000.0,
         corrupt: float = 0.0,
@@ -112,6 +116,7 @@ class WireSimRig:
         self.seed = seed
         self.specimens = specimens
         self.host = host
+        self.control_port = control_port
         self.drift_ppm = drift_ppm
         self.corrupt, self.drop = corrupt, drop  # fault injection on the board's link
         self._tmp = None if workdir else tempfile.TemporaryDirectory(prefix="rig-wire-sim-")
@@ -127,7 +132,7 @@ class WireSimRig:
         self.camera_file = self.workdir / "camera.avi"
         _write_camera_file(self.camera_file, self.config, self.seed)
         home = tuple(self.config.motion.home.to_pose().as_list())
-        self.fake = FakeXArm(self.host, home=home).start()
+        self.fake = FakeXArm(self.host, self.control_port, home=home).start()
         self.board = PtyBoard(
             _DrivenSource(self),
             rate_hz=self.config.board.rate_hz,
@@ -155,7 +160,7 @@ class WireSimRig:
         return self.config.model_copy(
             update={
                 "name": f"{self.config.name} (wire-level simulators)",
-                "arm": XArmConfig(kind="xarm", ip=self.host),
+                "arm": XArmConfig(kind="xarm", ip=self.host, control_port=self.control_port),
                 "board": ArduinoBoardConfig(
                     kind="arduino",
                     port=str(self.workdir / "board"),
@@ -189,7 +194,7 @@ class WireSimRig:
 def _write_camera_file(path: Path, config: RigConfig, seed: int) -> None:
     """Ten seconds of the simulated camera's view of a seated tomato, as MJPG."""
     cam = config.camera
-    width, height, fps = getattr(cam, "width", 1280), getattr(cam, "height", 720), 30.0
+    width, height, fps = cam.width, cam.height, 30.0
     renderer = SimCamera(SimWorld(config, seed), width, height, fps)
     writer = cv2.VideoWriter(os.fspath(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (width, height))
     try:

@@ -13,7 +13,8 @@ def main(argv=None) -> None:
         "--control-port",
         type=int,
         default=CONTROL_PORT,
-        help="502 needs root; with another port, patch XCONF.SocketConf.TCP_CONTROL_PORT",
+        help=f"{CONTROL_PORT} unless given (502, a real controller's, needs root); a rig file "
+        "reaches it with the same arm.control_port",
     )
     parser.add_argument("--version", default=DEFAULT_VERSION, help="what GET_VERSION answers")
     args = parser.parse_args(argv)

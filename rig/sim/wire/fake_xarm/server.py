@@ -14,7 +14,10 @@ from rig.sim.wire.fake_xarm import wire
 from rig.sim.wire.fake_xarm.controller import FakeController
 
 DEFAULT_VERSION = "6,6,XS1304K21B42,AC1303A21B43,v2.6.108"  # axis, type, arm SN, box SN
-CONTROL_PORT = 502
+# A real controller listens on 502, which only root may bind. The fake takes 5020, the
+# port Modbus-TCP tools use without root; the XArm driver is told through the rig file's
+# arm.control_port (the wire-level simulated rig does that itself).
+CONTROL_PORT = 5020
 REPORT_PORTS = (30000, 30002, 30003)
 HOME = (350.0, 0.0, 250.0, 180.0, 0.0, 0.0)
 _POLL_S = 0.1
@@ -25,10 +28,10 @@ class FakeXArm:
 
     It listens on `host` (a 127.x.y.z address: the SDK's report ports are literal, so each
     fake needs an address of its own) on the control port and the report ports 30000
-    (250 Hz), 30002 (5 Hz, what the SDK reads) and 30003 (100 Hz). Port 502 needs root,
-    or `net.ipv4.ip_unprivileged_port_start` ≤ 502; otherwise pass another
-    `control_port` and set `xarm.core.config.x_config.XCONF.SocketConf.TCP_CONTROL_PORT`
-    to it in the client before it connects.
+    (250 Hz), 30002 (5 Hz, what the SDK reads) and 30003 (100 Hz). The control port is
+    5020 unless told otherwise, so no root is needed; an `XArm` reaches it with
+    `control_port=5020` (the rig file's `arm.control_port`), a bare SDK client with
+    `rig.xarm.sdk.open_sdk(host, 5020)`. 502, a real controller's, needs root.
 
     The TCP moves along each commanded line on a trapezoidal profile at the commanded
     speed and acceleration. `on_pose(pose)` (mm, degrees) is called from the fake's motion
@@ -72,9 +75,9 @@ class FakeXArm:
             except PermissionError as e:
                 self._close_listeners()
                 raise ConfigError(
-                    f"cannot listen on {self.host}:{port} ({e.strerror}): port 502 needs root; "
-                    "use control_port=50200 (--control-port) and patch "
-                    "XCONF.SocketConf.TCP_CONTROL_PORT in the client"
+                    f"cannot listen on {self.host}:{port} ({e.strerror}): ports below 1024 "
+                    f"need root; leave the control port at its default, {CONTROL_PORT}, and "
+                    "give the same arm.control_port in the rig file"
                 ) from e
             except OSError:
                 self._close_listeners()
