@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pydantic import BaseModel
 
 from rig.features import Feature
+from rig.interfaces import Stream
 from rig.samples import CameraFrame, Event
 
 IMAGE_SCHEMA = "foxglove.CompressedImage"
@@ -75,12 +76,11 @@ def image_channel(topic: str, features: tuple[Feature, ...], rate_hz=None) -> Ch
     )
 
 
-def channel_for_stream(stream) -> ChannelSpec:
+def channel_for_stream(stream: Stream) -> ChannelSpec:
     """The channel a streaming device declares through its topic, type and features."""
-    rate = getattr(stream, "rate_hz", None)
     if stream.message_type is CameraFrame:
-        return image_channel(stream.topic, stream.features, rate)
-    return json_channel(stream.topic, stream.message_type, stream.features, rate)
+        return image_channel(stream.topic, stream.features, stream.rate_hz)
+    return json_channel(stream.topic, stream.message_type, stream.features, stream.rate_hz)
 
 
 def events_channel() -> ChannelSpec:

@@ -8,6 +8,7 @@ device thread, and re-raised here.
 """
 
 from protocols.outcome import TrialTally
+from rig.assembly import Rig
 from rig.errors import DeviceError, RecordingError
 
 
@@ -45,16 +46,9 @@ class RecordingSink:
 class HealthCheck:
     """Raises the first problem of the rig or the recording; call it every tick."""
 
-    def __init__(self, rig, stall_timeout_s: float) -> None:
-        seen, checked = set(), []
-        for device in [*rig.devices().values(), *rig.streams]:
-            if id(device) in seen:
-                continue
-            seen.add(id(device))
-            if callable(getattr(device, "check", None)):
-                checked.append(device)
-        self._checked = checked
-        self._streams = [s for s in rig.streams if getattr(s, "topic", "")]
+    def __init__(self, rig: Rig, stall_timeout_s: float) -> None:
+        self._rig = rig
+        self._streams = rig.streams
         self._stall_ns = int(stall_timeout_s * 1e9)
         self._tally: TrialTally | None = None
         self._sink: RecordingSink | None = None
@@ -68,8 +62,7 @@ class HealthCheck:
         self._tally = self._sink = None
 
     def __call__(self, now_ns: int) -> None:
-        for device in self._checked:
-            device.check()
+        self._rig.check()
         if self._sink is not None and self._sink.error is not None:
             raise self._sink.error
         if self._tally is None:
@@ -78,5 +71,4 @@ class HealthCheck:
         for stream in self._streams:
             seen = last.get(stream.topic, self._since_ns)
             if now_ns - seen > self._stall_ns:
-                name = getattr(stream, "name", stream.topic)
-                raise StreamStalled(name, stream.topic, (now_ns - seen) / 1e9)
+                raise StreamStalled(stream.name, stream.topic, (now_ns - seen) / 1e9)

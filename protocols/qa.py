@@ -29,11 +29,9 @@ def quality_gate(streams, tally: TrialTally, dropped: dict[str, int], qa: QaConf
     """
     reasons = []
     for stream in streams:
-        nominal = getattr(stream, "rate_hz", None)
-        if not nominal:
-            continue
+        nominal = stream.rate_hz
         topic = stream.topic
-        camera = getattr(stream, "message_type", None) is CameraFrame
+        camera = stream.message_type is CameraFrame
         need = (qa.min_camera_fps_fraction if camera else qa.min_rate_fraction) * nominal
         achieved = tally.rate_hz(topic)
         if achieved is None:

@@ -1,6 +1,5 @@
 """One attempt's recording: its recorder, what feeds it, and what it adds up to."""
 
-import dataclasses
 import json
 
 from acquisition import TrialRecorder, channel_for_stream, events_channel
@@ -32,7 +31,7 @@ class TrialRecording:
         self.sink = RecordingSink(self.recorder)
         self.start_ns = rig.clock.now_ns()
         self._unsubscribe: list = []
-        self._counters_at_start = device_counters(rig)
+        self._counters_at_start = rig.counters()
 
     def subscribe(self) -> None:
         self.start_ns = self.rig.clock.now_ns()
@@ -78,7 +77,7 @@ class TrialRecording:
             "attempt": str(attempt),
         }
         # what the drivers counted during this trial: bad frames, lost frames, stalls …
-        for key, value in device_counters(self.rig).items():
+        for key, value in self.rig.counters().items():
             outcome[key] = str(value - self._counters_at_start.get(key, 0))
         stats, error = None, None
         try:
@@ -123,34 +122,6 @@ class TrialRecording:
             "messages": stats.messages if stats else dict(self.tally.messages),
             "dropped": stats.dropped if stats else self.recorder.dropped,
         }
-
-
-def device_counters(rig) -> dict[str, int]:
-    """Every integer counter the devices keep (`stats`), as `device.<name>.<counter>`.
-
-    Real drivers count CRC errors, lost frames, resets and missing camera frames; the
-    simulated devices keep none.
-    """
-    out: dict[str, int] = {}
-    for name, device in rig.devices().items():
-        stats = getattr(device, "stats", None)
-        if callable(stats):
-            stats = stats()
-        if stats is None:
-            continue
-        if hasattr(stats, "as_dict"):
-            stats = stats.as_dict()
-        elif dataclasses.is_dataclass(stats):
-            stats = dataclasses.asdict(stats)
-        if isinstance(stats, dict):
-            out.update(
-                {
-                    f"device.{name}.{k}": v
-                    for k, v in stats.items()
-                    if isinstance(v, int) and not isinstance(v, bool)
-                }
-            )
-    return out
 
 
 def trial_metadata(

@@ -97,11 +97,11 @@ class OperatorConsole(App):
         super().__init__()
         self.runner = runner
         self.rig = runner.rig
-        board_rate = getattr(self.rig.board, "rate_hz", 150.0)
+        board_rate = self.rig.board.rate_hz
         self.traces = traces or LiveTraces(rate_hz=board_rate)
         self.updates: queue.SimpleQueue = queue.SimpleQueue()
         runner.observers.append(self.updates.put)
-        self.nominal = {s.topic: s.rate_hz for s in self.rig.streams if getattr(s, "rate_hz", None)}
+        self.nominal = {s.topic: s.rate_hz for s in self.rig.streams}
         self.results = None
         self.error: BaseException | None = None
         self.phase = "starting"

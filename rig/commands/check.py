@@ -64,12 +64,10 @@ def _check(rig, config, console: Console) -> int:
 
 
 def _describe(rig, name: str, device) -> str:
-    describe = getattr(device, "describe", None)
-    found = describe() if describe is not None else type(device).__name__
-    if isinstance(found, dict):
-        found = ", ".join(f"{k} {v}" for k, v in found.items())
-    if hasattr(device, "subscribe") and hasattr(device, "rate_hz"):
-        found += f"; {_measure_rate(rig, device)}"
+    found = device.describe()
+    stream = next((s for s in rig.streams if s is device), None)
+    if stream is not None:
+        found += f"; {_measure_rate(rig, stream)}"
     return found
 
 
