@@ -3,13 +3,15 @@
 from typing import Literal
 
 from rig.board import protocol as wire
+from rig.board.driver import ArduinoBoard
 from rig.board.faults import BoardError
-from rig.errors import ConfigError, NotConnectedError
+from rig.errors import ConfigError
+from rig.outputs import OutputDevice
 
 _BITS = {"valve": wire.OUTPUT_VALVE, "magnet": wire.OUTPUT_MAGNET}
 
 
-class BoardOutput:
+class BoardOutput(OutputDevice):
     """One of the board's two outputs, as a `DigitalOutput`: idempotent engage / release.
 
     The board drives the pin; the driver repeats the command every 100 ms, and the
@@ -18,21 +20,20 @@ class BoardOutput:
 
     def __init__(
         self,
-        board,
+        board: ArduinoBoard,
         which: Literal["valve", "magnet"],
         safe_state: Literal["engaged", "released"] | None = None,
     ) -> None:
         if which not in _BITS:
             raise ConfigError(f"board output {which!r}: use 'valve' or 'magnet'")
+        super().__init__()
         self.board = board
         self.which = which
         self.safe_state = safe_state
         self.name = f"sensor board {which} output"
         self._bit = _BITS[which]
-        self._connected = False
-        self._writes = 0
 
-    def connect(self) -> None:
+    def _open(self) -> None:
         """Connect the board if needed and check that its firmware drives this output."""
         if not self.board.connected:
             self.board.connect()
@@ -48,16 +49,6 @@ class BoardOutput:
                 f"outputs.{self.which}.safe_state is {self.safe_state!r} but the firmware's is "
                 f"{firmware_safe!r}; change the rig file or rebuild with RIG_SAFE_OUTPUTS"
             )
-        self._connected = True
-
-    def close(self) -> None:
-        self._connected = False
-
-    def check(self) -> None:
-        """An output stores no fault of its own; the board's `check()` raises the board's."""
-
-    def stats(self) -> dict[str, int]:
-        return {"writes": self._writes}
 
     def describe(self) -> str:
         hello = self.board.hello
@@ -66,18 +57,9 @@ class BoardOutput:
         safe = "engaged" if hello.safe_outputs & self._bit else "released"
         return f"the sensor board's {self.which} output; the firmware's safe state: {safe}"
 
-    def engage(self) -> None:
-        self._write(True)
-
-    def release(self) -> None:
-        self._write(False)
-
     @property
     def engaged(self) -> bool:
         return bool(self.board.outputs & self._bit)
 
-    def _write(self, on: bool) -> None:
-        if not self._connected:
-            raise NotConnectedError(self.name)
+    def _set(self, on: bool) -> None:
         self.board.set_output(self._bit, on)
-        self._writes += 1

@@ -3,6 +3,7 @@
 from typing import Literal
 
 from rig.errors import ConfigError, NotConnectedError
+from rig.outputs import OutputDevice
 from rig.xarm import sdk
 from rig.xarm.arm import XArm
 
@@ -10,7 +11,7 @@ Kind = Literal["xarm_controller_gpio", "xarm_tool_gpio"]
 _PINS = {"xarm_controller_gpio": range(16), "xarm_tool_gpio": range(5)}
 
 
-class XArmOutput:
+class XArmOutput(OutputDevice):
     """One output pin, written through the XArm's own SDK connection.
 
     `xarm_controller_gpio` pins 0–7 are CO0–CO7 and 8–15 are DO0–DO7 on the control box;
@@ -34,16 +35,15 @@ class XArmOutput:
             raise ConfigError(
                 f"{name}: pin {pin} does not exist on {kind} (use {pins.start}–{pins.stop - 1})"
             )
+        super().__init__()
         self.arm = arm
         self.kind = kind
         self.pin = pin
         self.active_high = active_high
         self.name = name
-        self._connected = False
         self._engaged = False
-        self._writes = 0
 
-    def connect(self) -> None:
+    def _open(self) -> None:
         """Tell the controller to leave this output alone when the arm stops."""
         api = self._api()
         # Off on purpose. With reset-when-stop on, the controller drops these outputs on
@@ -56,16 +56,6 @@ class XArmOutput:
             sdk.call("config_cgpio_reset_when_stop(False)", api.config_cgpio_reset_when_stop, False)
         else:
             sdk.call("config_tgpio_reset_when_stop(False)", api.config_tgpio_reset_when_stop, False)
-        self._connected = True
-
-    def close(self) -> None:
-        self._connected = False
-
-    def check(self) -> None:
-        """An output stores no fault of its own: a failed write raises at once."""
-
-    def stats(self) -> dict[str, int]:
-        return {"writes": self._writes}
 
     def describe(self) -> str:
         where = "control box" if self.kind == "xarm_controller_gpio" else "tool flange"
@@ -73,26 +63,11 @@ class XArmOutput:
         level = "high" if self.active_high else "low"
         return f"{pin} on the xArm's {where}, active {level}; the arm's stops leave it alone"
 
-    def __enter__(self) -> "XArmOutput":
-        self.connect()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def engage(self) -> None:
-        self._write(True)
-
-    def release(self) -> None:
-        self._write(False)
-
     @property
     def engaged(self) -> bool:
         return self._engaged
 
-    def _write(self, engaged: bool) -> None:
-        if not self._connected:
-            raise NotConnectedError(self.name)
+    def _set(self, engaged: bool) -> None:
         api = self._api()
         level = int(engaged == self.active_high)
         # sync=False: the default sync=True queues the change behind earlier moves, so the
@@ -104,7 +79,6 @@ class XArmOutput:
             action = f"set_tgpio_digital({self.pin}, {level}) for the {self.name}"
             sdk.call(action, api.set_tgpio_digital, self.pin, level, sync=False)
         self._engaged = engaged
-        self._writes += 1
 
     def _api(self):
         try:
