@@ -44,7 +44,7 @@ class StreamingDevice:
     subscriber_fault: ClassVar[type[DeviceFault] | None] = None
 
     def __init__(self) -> None:
-        self._publisher = Publisher()
+        self._publisher: Publisher[Sample] = Publisher()
         self._connected = False
         self._fault_lock = threading.Lock()
         self._fault: BaseException | None = None
@@ -245,7 +245,7 @@ class ThreadedDevice(StreamingDevice, Generic[Transport]):
         return reader.transport
 
     @property
-    def _reading(self) -> bool:
+    def _reader_running(self) -> bool:
         """Whether a reader thread is still running (not stopped by a fault or a close)."""
         reader = self._reader
         return reader is not None and not reader.stopped.is_set()

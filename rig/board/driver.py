@@ -92,7 +92,7 @@ class ArduinoBoard(ThreadedDevice[serial.Serial]):
         self.clock_fit = ClockFit()
         self.hello: wire.Hello | None = None
         self.status: wire.Status | None = None
-        self._frame_publisher = Publisher()
+        self._frame_publisher: Publisher[wire.SampleFrame] = Publisher()
         self._lock = threading.Lock()
         self._write_lock = threading.Lock()
         self._hello_seen = threading.Event()

@@ -112,7 +112,7 @@ class OpenCVCamera(ThreadedDevice[_Capture]):
         """Raise the reader's fault, if any, or CameraStalled if frames stopped coming."""
         mode = self.mode
         waiting = mode is not None and mode.is_file and not self._subscribed.is_set()
-        if self.fault is None and self._connected and self._reading and not waiting:
+        if self.fault is None and self._connected and self._reader_running and not waiting:
             silent_s = time.monotonic() - self._last_frame_s
             if silent_s > self.stall_timeout_s and self._store_fault(
                 CameraStalled(self.name, f"no frame for {silent_s:.1f} s")

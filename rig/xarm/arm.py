@@ -10,7 +10,7 @@ not ask for into `fault`.
 import threading
 import time
 from collections.abc import Callable
-from typing import Literal
+from typing import Literal, TypeGuard
 
 from rig.errors import ConfigError, LimitError, NotConnectedError, RigError
 from rig.features import Feature
@@ -415,5 +415,5 @@ class XArm(ThreadedDevice[ReportSocket]):
             return self._latest if predicate(self._latest) else None
 
 
-def _is_link_fault(fault: BaseException | None) -> bool:
+def _is_link_fault(fault: BaseException | None) -> TypeGuard[XArmError]:
     return isinstance(fault, XArmError) and fault.source == "sdk" and fault.code == -1
