@@ -39,7 +39,9 @@ from rig.sim import draw_specimens
 from trajectories import plan_line
 
 ROOT = Path(__file__).parents[2]
-WIRE_HOST = "127.0.0.4"  # an address of this suite's own (test_wire_sim uses 127.0.0.2)
+# a loopback address of this process's own (the SDK's report ports are fixed), so two test
+# runs on one machine never meet on a port
+WIRE_HOST = f"127.{(os.getpid() >> 8) % 250 + 2}.{os.getpid() % 256}.250"
 SPEED_MM_S, ACCEL_MM_S2 = 20.0, 200.0
 
 

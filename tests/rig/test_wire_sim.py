@@ -4,6 +4,7 @@ The fake xArm controller listens on 127.0.0.2 on an unprivileged control port, w
 wire-level rig file gives the driver: none of this needs root.
 """
 
+import os
 import time
 from pathlib import Path
 
@@ -20,7 +21,9 @@ from rig.factory import wire_simulators
 from rig.sim import draw_specimens
 from rig.sim.wire.wire_rig import WIRE_SIM_STALL_TIMEOUT_S
 
-HOST = "127.0.0.2"
+# a loopback address of this process's own (the SDK's report ports are fixed), so two test
+# runs on one machine never meet on a port; `--wire-sim` itself uses 127.0.0.2
+HOST = f"127.{(os.getpid() >> 8) % 250 + 2}.{os.getpid() % 256}.251"
 
 
 def test_rig_check_and_a_pick_run_use_every_real_driver(tmp_path, capsys):
