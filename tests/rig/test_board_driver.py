@@ -17,6 +17,7 @@ from rig.board import (
     BoardNoHello,
     BoardNotFound,
     BoardOutput,
+    BoardReaderCrashed,
     BoardReset,
     BoardStalled,
     BoardUnplugged,
@@ -217,6 +218,17 @@ def test_a_board_reset_is_detected_and_restarts_the_clock_fit(sim, board):
     n = len(samples)
     assert wait_until(lambda: len(samples) > n + 10)
     assert samples[-1].payload.seq < 100  # counting from the new boot
+
+
+def test_a_failing_subscriber_is_a_stored_crash_with_its_cause(sim, board):
+    board.connect()
+    board.subscribe(lambda sample: 1 / 0)
+    assert board.wait_until_stopped(2)  # the reader stopped on it, and said why
+    with pytest.raises(BoardReaderCrashed, match="ZeroDivisionError") as raised:
+        board.check()
+    assert isinstance(raised.value.__cause__, ZeroDivisionError)
+    with pytest.raises(BoardReaderCrashed):
+        board.subscribe(print)
 
 
 def test_outputs_follow_commands_and_fall_safe_when_the_host_goes_quiet(sim, board):

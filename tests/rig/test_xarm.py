@@ -343,6 +343,18 @@ def test_a_dropped_link_raises_with_a_hint_and_reconnect_recovers(arm, fake):
     assert arm.pose().x == pytest.approx(HOME.x, abs=0.5)
 
 
+def test_a_failing_subscriber_is_stored_for_check_and_the_reader_keeps_following(arm, fake):
+    arm.subscribe(lambda sample: 1 / 0)
+    wait_until(lambda: arm.fault is not None, 2, "the subscriber's error to be stored")
+    with pytest.raises(ZeroDivisionError):
+        arm.check()
+    reports = arm.stats()["reports"]
+    wait_until(lambda: arm.stats()["reports"] > reports + 10, 2, "more reports")
+    with pytest.raises(ZeroDivisionError):
+        arm.move(line(-30.0))  # refused until cleared
+    assert fake.moves == []
+
+
 def test_outputs_reach_the_controller_at_once_and_survive_a_stop(arm, fake):
     valve = XArmOutput(arm, "xarm_controller_gpio", 9, name="gripper valve")
     magnet = XArmOutput(arm, "xarm_tool_gpio", 1, active_high=False, name="release magnet")
