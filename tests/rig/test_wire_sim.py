@@ -188,3 +188,15 @@ def test_a_noisy_link_never_yields_a_corrupted_sample_and_the_outcome_counts_it(
     damaged = int(outcome["device.board.crc_errors"]) + int(outcome["device.board.cobs_errors"])
     assert damaged > 0 and int(outcome["device.board.frames_lost"]) > 0
     assert int(outcome["device.board.frames_ok"]) == len(samples)
+
+
+def test_simulators_that_cannot_start_leave_nothing_behind(tmp_path):
+    """A fake xArm that cannot listen (the address is taken) takes the folder with it."""
+    import socket
+
+    config, specimens = _specimens(9, 1)
+    sims = wire_simulators(config, 9, specimens, host=HOST)
+    with socket.create_server((HOST, 30000)), pytest.raises(OSError, match="in use"):
+        sims.__enter__()
+    assert sims.fake is None and sims.board is None
+    assert not sims.workdir.exists()  # a ResourceWarning would fail the test run, too

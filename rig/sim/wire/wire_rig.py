@@ -119,8 +119,9 @@ class WireSimRig:
         self.control_port = control_port
         self.drift_ppm = drift_ppm
         self.corrupt, self.drop = corrupt, drop  # fault injection on the board's link
-        self._tmp = None if workdir else tempfile.TemporaryDirectory(prefix="rig-wire-sim-")
-        self.workdir = Path(workdir or self._tmp.name)
+        self._given_workdir = workdir
+        self._tmp: tempfile.TemporaryDirectory | None = None
+        self.workdir = Path(workdir) if workdir else Path()
         self.lock = threading.RLock()
         self.world = SimWorld(config, seed)
         self.fake: FakeXArm | None = None
@@ -128,11 +129,22 @@ class WireSimRig:
         self.operator = _LockedOperator(SimOperator(self.world, specimens), self.lock)
 
     def __enter__(self) -> "WireSimRig":
+        if self._given_workdir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="rig-wire-sim-")
+            self.workdir = Path(self._tmp.name)
+        try:
+            self._start()
+        except BaseException:
+            self.__exit__()  # a simulator that did start (and the folder) goes again
+            raise
+        return self
+
+    def _start(self) -> None:
+        home = tuple(self.config.motion.home.to_pose().as_list())
+        self.fake = FakeXArm(self.host, self.control_port, home=home).start()
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.camera_file = self.workdir / "camera.avi"
         _write_camera_file(self.camera_file, self.config, self.seed)
-        home = tuple(self.config.motion.home.to_pose().as_list())
-        self.fake = FakeXArm(self.host, self.control_port, home=home).start()
         self.board = PtyBoard(
             _DrivenSource(self),
             rate_hz=self.config.board.rate_hz,
@@ -144,15 +156,17 @@ class WireSimRig:
             drop=self.drop,
             keep_log=bool(self.corrupt or self.drop),  # what was sent, to check what arrived
         ).start()
-        return self
 
-    def __exit__(self, *exc) -> None:
-        if self.board is not None:
-            self.board.close()
-        if self.fake is not None:
-            self.fake.stop()
-        if self._tmp is not None:
-            self._tmp.cleanup()
+    def __exit__(self, *exc: object) -> None:
+        try:
+            if self.board is not None:
+                self.board.close()
+            if self.fake is not None:
+                self.fake.stop()
+        finally:
+            if self._tmp is not None:
+                self._tmp.cleanup()
+                self._tmp = None
 
     def rig_config(self) -> RigConfig:
         """The rig file for the real drivers, pointed at these simulators."""
