@@ -152,7 +152,7 @@ def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool) -> Rig:
 
 
 def wire_simulators(
-    config: RigConfig, seed: int, specimens=None, host: str = "127.0.0.2", **faults
+    config: RigConfig, seed: int, specimens=None, host: str | None = None, **faults
 ):
     """Every simulator on its real transport (a context manager): see `rig.sim.wire.wire_rig`.
 

@@ -17,12 +17,13 @@ from protocols import RunStopped, seed_streams
 from rig.cli import main
 from rig.commands.run import prepare_resume, prepare_run
 from rig.config import load_rig
+from rig.errors import ConfigError
 from rig.factory import wire_simulators
 from rig.sim import draw_specimens
 from rig.sim.wire.wire_rig import WIRE_SIM_STALL_TIMEOUT_S
 
 # a loopback address of this process's own (the SDK's report ports are fixed), so two test
-# runs on one machine never meet on a port; `--wire-sim` itself uses 127.0.0.2
+# runs on one machine never meet on a port; `--wire-sim` takes one of its own too
 HOST = f"127.{(os.getpid() >> 8) % 250 + 2}.{os.getpid() % 256}.251"
 
 
@@ -196,7 +197,7 @@ def test_simulators_that_cannot_start_leave_nothing_behind(tmp_path):
 
     config, specimens = _specimens(9, 1)
     sims = wire_simulators(config, 9, specimens, host=HOST)
-    with socket.create_server((HOST, 30000)), pytest.raises(OSError, match="in use"):
+    with socket.create_server((HOST, 30000)), pytest.raises(ConfigError, match="in use"):
         sims.__enter__()
     assert sims.fake is None and sims.board is None
     assert not sims.workdir.exists()  # a ResourceWarning would fail the test run, too

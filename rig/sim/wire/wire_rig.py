@@ -40,6 +40,12 @@ CAMERA_SECONDS = 10
 WIRE_SIM_STALL_TIMEOUT_S = 0.3
 
 
+def own_loopback_host() -> str:
+    """A 127.x.y.1 address of this process's own (the whole of 127/8 is loopback on Linux)."""
+    pid = os.getpid()
+    return f"127.{(pid >> 8) % 250 + 2}.{pid % 256}.1"
+
+
 class _DrivenSource:
     """Raw counts for the pty board from a world that the fake controller drives."""
 
@@ -94,10 +100,11 @@ class _LockedOperator:
 class WireSimRig:
     """Start the fake xArm, the pty board and the camera file; give the rig file for them.
 
-    Use as a context manager. `host` must be a 127.0.0.N address of its own: the SDK's
-    report ports are fixed, so two fakes cannot share one address. The fake controller
-    listens on `control_port`, unprivileged by default, and `rig_config()` tells the
-    driver so: nothing here needs root.
+    Use as a context manager. The fake controller needs a loopback address of its own
+    (the SDK's report ports are fixed, so two fakes cannot share one): by default one of
+    this process's (`own_loopback_host()`), so two wire-level runs on one machine never
+    meet. It listens on `control_port`, unprivileged by default, and `rig_config()` tells
+    the driver both: nothing here needs root.
     """
 
     def __init__(
@@ -105,7 +112,7 @@ class WireSimRig:
         config: RigConfig,
         seed: int,
         specimens,
-        host: str = "127.0.0.2",
+        host: str | None = None,
         control_port: int = CONTROL_PORT,
         workdir: Path | None = None,
         drift_ppm: float = 2000.0,
@@ -115,7 +122,7 @@ class WireSimRig:
         self.config = config
         self.seed = seed
         self.specimens = specimens
-        self.host = host
+        self.host = host or own_loopback_host()
         self.control_port = control_port
         self.drift_ppm = drift_ppm
         self.corrupt, self.drop = corrupt, drop  # fault injection on the board's link

@@ -1,6 +1,7 @@
 """`FakeXArm`: the fake controller on loopback sockets, with threads, hooks and faults."""
 
 import contextlib
+import errno
 import ipaddress
 import math
 import selectors
@@ -79,9 +80,15 @@ class FakeXArm:
                     f"need root; leave the control port at its default, {CONTROL_PORT}, and "
                     "give the same arm.control_port in the rig file"
                 ) from e
-            except OSError:
+            except OSError as e:
                 self._close_listeners()
-                raise
+                if e.errno != errno.EADDRINUSE:
+                    raise
+                raise ConfigError(
+                    f"cannot listen on {self.host}:{port}: it is in use, by another fake xArm "
+                    "(another wire-level run on this machine) or another program; give this "
+                    "one a 127.0.0.N address of its own"
+                ) from e
             listener.settimeout(_POLL_S)  # the SDK changes the process's default timeout
             self._listeners[listener] = port
         self._running.set()
