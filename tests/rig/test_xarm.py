@@ -256,6 +256,7 @@ def test_a_180_mm_pull_at_20_mm_s_reaches_its_target_at_the_drawn_speed(arm, fak
     target = pull.end.position
     assert np.linalg.norm(np.array(arm.pose().as_list()[:3]) - target) < 0.5
     assert np.linalg.norm(np.array(fake.position) - target) < 0.5
+    samples = list(samples)  # the reader goes on publishing: one snapshot for t and x
     t = np.array([s.log_time_ns for s in samples]) / 1e9
     x = np.array([s.payload.pose[0] for s in samples])
     moving = np.flatnonzero(np.abs(x - HOME.x) > 1e-3)
