@@ -57,6 +57,7 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_n
         tcp_load_kg=a.tcp_load_kg,
         tcp_load_com_mm=a.tcp_load_com_mm,
         report_port=a.report_port,
+        control_port=a.control_port,
     )
     o = config.outputs
     valve = XArmOutput(arm, o.valve.kind, o.valve.pin, o.valve.active_high, name="gripper valve")
@@ -76,7 +77,15 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_n
     loadcell = _build_loadcell(config, board, clock)
     c = config.camera
     camera = OpenCVCamera(
-        c.device, clock, c.width, c.height, c.fps, stall_timeout_s=c.stall_timeout_s, loop=c.loop
+        c.device,
+        clock,
+        c.width,
+        c.height,
+        c.fps,
+        # the kernel stamps V4L2 frames on CLOCK_MONOTONIC, the session clock's source
+        monotonic_to_session=clock.to_session_ns,
+        stall_timeout_s=c.stall_timeout_s,
+        loop=c.loop,
     )
     return Rig(
         config=config,
@@ -156,7 +165,7 @@ def draw_specimens(config: RigConfig, rng, n: int) -> list:
 
 
 def wire_simulators(
-    config: RigConfig, seed: int, specimens=None, host: str = "127.0.0.2", **faults
+    config: RigConfig, seed: int, specimens=None, host: str | None = None, **faults
 ):
     """Every simulator on its real transport (a context manager): see `rig.sim.wire.wire_rig`.
 

@@ -1,7 +1,7 @@
 """Every real driver against its simulator on the real transport, through `rig run`.
 
-The fake xArm controller binds 127.0.0.2's control port 502: that needs root, which
-these test machines give; elsewhere the module is skipped with the reason.
+The fake xArm controller listens on 127.0.0.2 on an unprivileged control port, which the
+wire-level rig file gives the driver: none of this needs root.
 """
 
 import os
@@ -15,14 +15,15 @@ from acquisition import open_trial
 from protocols import RunStopped, resume_session, seed_streams, start_session
 from protocols.updates import PhaseChanged
 from rig.config import load_rig
+from rig.errors import ConfigError
 from rig.factory import wire_simulators
 from rig.sim import draw_specimens
 from rig.sim.wire.wire_rig import WIRE_SIM_STALL_TIMEOUT_S
 from rig_suite.cli import main
 
-pytestmark = pytest.mark.skipif(os.geteuid() != 0, reason="the fake xArm listens on port 502")
-
-HOST = "127.0.0.2"
+# a loopback address of this process's own (the SDK's report ports are fixed), so two test
+# runs on one machine never meet on a port; `--wire-sim` takes one of its own too
+HOST = f"127.{(os.getpid() >> 8) % 250 + 2}.{os.getpid() % 256}.251"
 
 
 def test_rig_check_and_a_pick_run_use_every_real_driver(tmp_path, capsys):
@@ -95,7 +96,7 @@ def _specimens(seed, n):
 FAULTS = {
     # what is done 0.5 s into the pull, and what the aborted trial's reason names
     "board unplugged": (lambda sims: sims.board.unplug(), "went away", lambda s: s.board.replug()),
-    "board stalled": (lambda sims: sims.board.stall(1000), "no frame for", lambda s: None),
+    "board stalled": (lambda sims: sims.board.stall(2500), "no frame for", lambda s: None),
     "C31 collision": (lambda sims: sims.fake.inject_collision(after_s=0.0), "31", lambda s: None),
 }
 
@@ -176,3 +177,15 @@ def test_a_noisy_link_never_yields_a_corrupted_sample_and_the_outcome_counts_it(
     damaged = int(outcome["device.board.crc_errors"]) + int(outcome["device.board.cobs_errors"])
     assert damaged > 0 and int(outcome["device.board.frames_lost"]) > 0
     assert int(outcome["device.board.frames_ok"]) == len(samples)
+
+
+def test_simulators_that_cannot_start_leave_nothing_behind(tmp_path):
+    """A fake xArm that cannot listen (the address is taken) takes the folder with it."""
+    import socket
+
+    config, specimens = _specimens(9, 1)
+    sims = wire_simulators(config, 9, specimens, host=HOST)
+    with socket.create_server((HOST, 30000)), pytest.raises(ConfigError, match="in use"):
+        sims.__enter__()
+    assert sims.fake is None and sims.board is None
+    assert not sims.workdir.exists()  # a ResourceWarning would fail the test run, too

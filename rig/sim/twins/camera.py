@@ -60,12 +60,10 @@ class SimCamera(SimStream):
         if self._pipeline is None:
             super()._emit(t_ns)
             return
-        self._pipeline.emit(t_ns, self._connected and bool(self._subscribers))
+        self._pipeline.emit(t_ns, self._connected and self.has_subscribers)
 
     def _publish_stamped(self, log_ns: int, publish_ns: int, frame: CameraFrame) -> None:
-        sample = Sample(self.topic, log_ns, publish_ns, frame)
-        for callback in list(self._subscribers):
-            callback(sample)
+        self._publish(Sample(self.topic, log_ns, publish_ns, frame))
 
     def close(self) -> None:
         super().close()

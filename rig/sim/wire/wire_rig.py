@@ -32,12 +32,24 @@ from rig.sim.twins.board import SimSensorBoard
 from rig.sim.twins.camera import SimCamera
 from rig.sim.wire.board_source import LOADCELL_NOISE_COUNTS, NEWTONS_PER_COUNT
 from rig.sim.wire.fake_xarm import FakeXArm
+from rig.sim.wire.fake_xarm.server import CONTROL_PORT
 from rig.sim.wire.pty_board import PtyBoard
 from rig.sim.wire.truth import WireTruthStream
 
 VALVE_PIN, MAGNET_PIN = 0, 1
 CAMERA_SECONDS = 10
-WIRE_SIM_STALL_TIMEOUT_S = 0.3
+# The simulated board is a thread of this process, so it shares the GIL with the drivers,
+# the recorder and the runner: on a loaded 2-core machine it has been held up for 331 ms
+# (a CI run). A real board's watchdog is 100 ms; a simulator's has to outwait its host, and
+# stay under the recording's own 1 s watchdog (qa.stall_timeout_s), so that a stall is
+# reported by the board driver, with its hint, and not as a silent stream.
+WIRE_SIM_STALL_TIMEOUT_S = 0.6
+
+
+def own_loopback_host() -> str:
+    """A 127.x.y.1 address of this process's own (the whole of 127/8 is loopback on Linux)."""
+    pid = os.getpid()
+    return f"127.{(pid >> 8) % 250 + 2}.{pid % 256}.1"
 
 
 class _DrivenSource:
@@ -96,8 +108,11 @@ class _LockedOperator:
 class WireSimRig:
     """Start the fake xArm, the pty board and the camera file; give the rig file for them.
 
-    Use as a context manager. `host` must be a 127.0.0.N address of its own: the SDK's
-    report ports are fixed, so two fakes cannot share one address.
+    Use as a context manager. The fake controller needs a loopback address of its own
+    (the SDK's report ports are fixed, so two fakes cannot share one): by default one of
+    this process's (`own_loopback_host()`), so two wire-level runs on one machine never
+    meet. It listens on `control_port`, unprivileged by default, and `rig_config()` tells
+    the driver both: nothing here needs root.
     """
 
     def __init__(
@@ -105,7 +120,8 @@ class WireSimRig:
         config: RigConfig,
         seed: int,
         specimens,
-        host: str = "127.0.0.2",
+        host: str | None = None,
+        control_port: int = CONTROL_PORT,
         workdir: Path | None = None,
         drift_ppm: float = 2000.0,
         corrupt: float = 0.0,
@@ -114,11 +130,13 @@ class WireSimRig:
         self.config = config
         self.seed = seed
         self.specimens = specimens
-        self.host = host
+        self.host = host or own_loopback_host()
+        self.control_port = control_port
         self.drift_ppm = drift_ppm
         self.corrupt, self.drop = corrupt, drop  # fault injection on the board's link
-        self._tmp = None if workdir else tempfile.TemporaryDirectory(prefix="rig-wire-sim-")
-        self.workdir = Path(workdir or self._tmp.name)
+        self._given_workdir = workdir
+        self._tmp: tempfile.TemporaryDirectory | None = None
+        self.workdir = Path(workdir) if workdir else Path()
         self.lock = threading.RLock()
         self.world = SimWorld(config, seed)
         self.fake: FakeXArm | None = None
@@ -127,18 +145,22 @@ class WireSimRig:
         self.truths: list[WireTruthStream] = []
 
     def __enter__(self) -> "WireSimRig":
+        if self._given_workdir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="rig-wire-sim-")
+            self.workdir = Path(self._tmp.name)
         try:
-            return self._start()
+            self._start()
         except BaseException:
-            self.__exit__()  # whatever started is stopped, the temporary folder removed
+            self.__exit__()  # a simulator that did start (and the folder) goes again
             raise
+        return self
 
-    def _start(self) -> "WireSimRig":
+    def _start(self) -> None:
+        home = tuple(self.config.motion.home.to_pose().as_list())
+        self.fake = FakeXArm(self.host, self.control_port, home=home).start()
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.camera_file = self.workdir / "camera.avi"
         _write_camera_file(self.camera_file, self.config, self.seed)
-        home = tuple(self.config.motion.home.to_pose().as_list())
-        self.fake = FakeXArm(self.host, home=home).start()
         self.board = PtyBoard(
             _DrivenSource(self),
             rate_hz=self.config.board.rate_hz,
@@ -150,15 +172,17 @@ class WireSimRig:
             drop=self.drop,
             keep_log=bool(self.corrupt or self.drop),  # what was sent, to check what arrived
         ).start()
-        return self
 
-    def __exit__(self, *exc) -> None:
-        if self.board is not None:
-            self.board.close()
-        if self.fake is not None:
-            self.fake.stop()
-        if self._tmp is not None:
-            self._tmp.cleanup()
+    def __exit__(self, *exc: object) -> None:
+        try:
+            if self.board is not None:
+                self.board.close()
+            if self.fake is not None:
+                self.fake.stop()
+        finally:
+            if self._tmp is not None:
+                self._tmp.cleanup()
+                self._tmp = None
 
     def truth_stream(self, clock) -> WireTruthStream:
         """`/sim/truth` of this world, on `clock` (the session clock of the built rig)."""
@@ -173,13 +197,11 @@ class WireSimRig:
         return self.config.model_copy(
             update={
                 "name": f"{self.config.name} (wire-level simulators)",
-                "arm": XArmConfig(kind="xarm", ip=self.host),
+                "arm": XArmConfig(kind="xarm", ip=self.host, control_port=self.control_port),
                 "board": ArduinoBoardConfig(
                     kind="arduino",
                     port=str(self.workdir / "board"),
                     rate_hz=self.config.board.rate_hz,
-                    # the simulated board shares this process (and its GIL) with the drivers,
-                    # the recorder and the runner: a busy machine can hold it up for 100 ms
                     stall_timeout_s=WIRE_SIM_STALL_TIMEOUT_S,
                 ),
                 "loadcell": BoardAdcLoadCellConfig(
@@ -207,7 +229,7 @@ class WireSimRig:
 def _write_camera_file(path: Path, config: RigConfig, seed: int) -> None:
     """Ten seconds of the simulated camera's view of a seated tomato, as MJPG."""
     cam = config.camera
-    width, height, fps = getattr(cam, "width", 1280), getattr(cam, "height", 720), 30.0
+    width, height, fps = cam.width, cam.height, 30.0
     renderer = SimCamera(SimWorld(config, seed), width, height, fps)
     writer = cv2.VideoWriter(os.fspath(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (width, height))
     try:
