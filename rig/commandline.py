@@ -145,5 +145,5 @@ def _parser_type(f: dataclasses.Field[Any]) -> Callable[[str], Any]:
         kinds = [k for k in typing.get_args(kind) if k is not type(None)]
         kind = kinds[0] if len(kinds) == 1 else str
     if kind in (int, float, str):
-        return kind  # type: ignore[return-value]
+        return kind
     return str

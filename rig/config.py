@@ -20,6 +20,7 @@ from pydantic import (
     field_validator,
     model_validator,
 )
+from pydantic_core import ErrorDetails
 
 from rig.config_sim import SimWorldConfig
 from rig.errors import ConfigError
@@ -344,7 +345,7 @@ def parse_rig(text: str, source: str) -> RigConfig:
         ) from None
 
 
-def _describe(err: dict, data: dict) -> str:
+def _describe(err: ErrorDetails, data: dict) -> str:
     loc = _location(err)
     key = ".".join(loc) or "(top level)"
     if err["type"] == "extra_forbidden":
@@ -362,7 +363,7 @@ def _describe(err: dict, data: dict) -> str:
 _UNION_FIELDS = {"arm", "board", "loadcell", "camera", "valve", "magnet"}
 
 
-def _location(err: dict) -> list[str]:
+def _location(err: ErrorDetails) -> list[str]:
     """The key path of an error, without the discriminator values pydantic inserts."""
     loc = [str(p) for p in err["loc"]]
     if err["type"] == "union_tag_invalid":
@@ -380,9 +381,9 @@ def _suggest(loc: list[str], data: dict) -> str:
     return f" (did you mean '{close[0]}'?)" if close else f"; known keys: {', '.join(known)}"
 
 
-def _model_at(path: list[str], data: dict):
+def _model_at(path: list[str], data: dict) -> type[BaseModel] | None:
     """The model class of the section at `path`, choosing a union member by its `kind`."""
-    model = RigConfig
+    model: type[BaseModel] = RigConfig
     for part in path:
         field = model.model_fields.get(part)
         data = data.get(part, {}) if isinstance(data, dict) else {}

@@ -1,10 +1,30 @@
 """The one place that turns a rig file into connected devices. Explicit, lazy imports."""
 
+from typing import TypeVar
+
 from rig.assembly import Rig
-from rig.config import RigConfig
+from rig.config import (
+    ArduinoBoardConfig,
+    OpenCVCameraConfig,
+    RigConfig,
+    SimBoardConfig,
+    SimCameraConfig,
+    SimLoadCellConfig,
+    XArmConfig,
+    XArmOutputConfig,
+)
 from rig.errors import ConfigError
 from rig.interfaces import SimulatedPerson
 from rig.safety import motion_check
+
+_Section = TypeVar("_Section")
+
+
+def _section(section: object, kind: type[_Section], name: str) -> _Section:
+    """A device section as the backend being built needs it (build_rig has checked the kinds)."""
+    if not isinstance(section, kind):
+        raise ConfigError(f"{name}.kind {getattr(section, 'kind', None)!r} cannot be built here")
+    return section
 
 
 def build_rig(
@@ -47,7 +67,7 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_n
     from rig.xarm import XArm, XArmOutput
 
     clock = MonotonicClock(clock_start_ns)
-    a = config.arm
+    a = _section(config.arm, XArmConfig, "arm")
     arm = XArm(
         a.ip,
         motion_check(config.workspace.to_workspace()),
@@ -59,12 +79,11 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_n
         report_port=a.report_port,
         control_port=a.control_port,
     )
-    o = config.outputs
-    valve = XArmOutput(arm, o.valve.kind, o.valve.pin, o.valve.active_high, name="gripper valve")
-    magnet = XArmOutput(
-        arm, o.magnet.kind, o.magnet.pin, o.magnet.active_high, name="release magnet"
-    )
-    b = config.board
+    v = _section(config.outputs.valve, XArmOutputConfig, "outputs.valve")
+    m = _section(config.outputs.magnet, XArmOutputConfig, "outputs.magnet")
+    valve = XArmOutput(arm, v.kind, v.pin, v.active_high, name="gripper valve")
+    magnet = XArmOutput(arm, m.kind, m.pin, m.active_high, name="release magnet")
+    b = _section(config.board, ArduinoBoardConfig, "board")
     board = ArduinoBoard(
         b.port,
         clock=clock,
@@ -75,7 +94,7 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_n
         stall_timeout_s=b.stall_timeout_s,
     )
     loadcell = _build_loadcell(config, board, clock)
-    c = config.camera
+    c = _section(config.camera, OpenCVCameraConfig, "camera")
     camera = OpenCVCamera(
         c.device,
         clock,
@@ -134,9 +153,11 @@ def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool, start_ns
 
     world = SimWorld(config, seed, start_ns)
     arm = SimArm(world, motion_check(config.workspace.to_workspace()))
-    board = SimSensorBoard(world, config.board.rate_hz, config.board.clock_drift_ppm)
-    loadcell = SimLoadCell(world, config.loadcell.rate_hz, config.loadcell.noise_n)
-    cam = config.camera
+    b = _section(config.board, SimBoardConfig, "board")
+    board = SimSensorBoard(world, b.rate_hz, b.clock_drift_ppm)
+    lc = _section(config.loadcell, SimLoadCellConfig, "loadcell")
+    loadcell = SimLoadCell(world, lc.rate_hz, lc.noise_n)
+    cam = _section(config.camera, SimCameraConfig, "camera")
     camera = SimCamera(world, cam.width, cam.height, cam.fps, cam.jpeg_quality)
     truth = SimTruthStream(world, config.board.rate_hz)
     return Rig(

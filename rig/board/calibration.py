@@ -14,6 +14,7 @@ import threading
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from rig import units
 from rig.board.protocol import FLAG_IMU_FAILED, SampleFrame
@@ -58,7 +59,8 @@ class ImuCalibration:
                 raise ConfigError(
                     f"calibration.imu.{key}: need 3 rows (one per IMU) of 3 counts, got {rows!r}"
                 )
-            return tuple(tuple(float(v) for v in row) for row in rows)
+            first, second, third = (_triple(row) for row in rows)
+            return first, second, third
 
         return cls(triples("accel_bias_counts"), triples("gyro_bias_counts"))
 
@@ -76,13 +78,18 @@ class ImuCalibration:
 
     def as_dict(self) -> dict:
         """The rig file's `[calibration.imu]` table."""
-        out = {
+        out: dict[str, Any] = {
             "accel_bias_counts": [list(r) for r in self.accel_bias_counts],
             "gyro_bias_counts": [list(r) for r in self.gyro_bias_counts],
         }
         if self.details:
             out["details"] = dict(self.details)
         return out
+
+
+def _triple(row) -> Triple:
+    x, y, z = row
+    return float(x), float(y), float(z)
 
 
 def calibrate_imu(board, seconds: float = CALIBRATION_SECONDS) -> dict:
@@ -115,7 +122,9 @@ def calibrate_imu(board, seconds: float = CALIBRATION_SECONDS) -> dict:
     finally:
         unsubscribe()
     one_g = units.ACCEL_LSB_PER_G
-    accel, gyro, gyro_std = [], [], []
+    accel: list[Triple] = []
+    gyro: list[Triple] = []
+    gyro_std: list[float] = []
     for i in range(3):
         rows = [f.imu[i] for f in frames if not f.flags & FLAG_IMU_FAILED[i]]
         if len(rows) < wanted // 2:
@@ -133,4 +142,6 @@ def calibrate_imu(board, seconds: float = CALIBRATION_SECONDS) -> dict:
         gyro.append((round(mean[3], 2), round(mean[4], 2), round(mean[5], 2)))
         gyro_std.append(round(max(std), 2))
     details = {"frames": len(frames), "seconds": seconds, "gyro_std_counts": gyro_std}
-    return ImuCalibration(tuple(accel), tuple(gyro), details).as_dict()
+    return ImuCalibration(
+        (accel[0], accel[1], accel[2]), (gyro[0], gyro[1], gyro[2]), details
+    ).as_dict()

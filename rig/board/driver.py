@@ -39,7 +39,7 @@ _TERMINAL = (BoardUnplugged, BoardReaderCrashed)
 class _PortGone(Exception):
     """The port failed under the reader thread (its cause is the real exception)."""
 
-    def __init__(self, port: str) -> None:
+    def __init__(self, port: str | None) -> None:
         super().__init__(port)
         self.port = port
 

@@ -38,6 +38,11 @@ class BoardOutput(OutputDevice):
         if not self.board.connected:
             self.board.connect()
         hello = self.board.hello
+        if hello is None:  # connect() raises when no HELLO comes, so this is a driver bug
+            raise BoardError(
+                f"the sensor board connected without a HELLO, so it cannot drive the {self.which}",
+                "reconnect the board and retry",
+            )
         if not hello.features & wire.FEATURE_OUTPUTS:
             raise BoardError(
                 f"the firmware was built without outputs, so it cannot drive the {self.which}",

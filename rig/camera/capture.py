@@ -90,7 +90,7 @@ def _open_v4l2(device: str, width: int, height: int, fps: float):
     if not cap.isOpened():
         raise CameraOpenFailed(device, "V4L2 could not open the camera")
     # the order matters: the pixel format decides which sizes and rates exist
-    cap.set(cv2.CAP_PROP_FOURCC, cv2.VideoWriter_fourcc(*MJPG))
+    cap.set(cv2.CAP_PROP_FOURCC, cv2.VideoWriter.fourcc(*MJPG))
     cap.set(cv2.CAP_PROP_FRAME_WIDTH, width)
     cap.set(cv2.CAP_PROP_FRAME_HEIGHT, height)
     cap.set(cv2.CAP_PROP_FPS, fps)

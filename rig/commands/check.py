@@ -95,10 +95,13 @@ def _describe(rig, name: str, device) -> str:
 def _measure_rate(rig, stream) -> str:
     """Listen for a second and report the achieved rate and the last value."""
     times: list[int] = []
-    last = []
-    unsubscribe = stream.subscribe(
-        lambda s: (times.append(s.log_time_ns), last[:1].clear(), last.append(s.payload))
-    )
+    last: list[object] = []  # the latest payload
+
+    def record(sample) -> None:
+        times.append(sample.log_time_ns)
+        last[:] = [sample.payload]
+
+    unsubscribe = stream.subscribe(record)
     end = rig.clock.now_ns() + int(LISTEN_S * 1e9)
     deadline = time.monotonic() + 5 * LISTEN_S
     while rig.clock.now_ns() < end and time.monotonic() < deadline:

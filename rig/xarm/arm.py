@@ -10,7 +10,7 @@ not ask for into `fault`.
 import threading
 import time
 from collections.abc import Callable
-from typing import Literal, TypeGuard
+from typing import TYPE_CHECKING, Literal, TypeGuard
 
 from rig.errors import ConfigError, LimitError, NotConnectedError, RigError
 from rig.features import Feature
@@ -23,6 +23,9 @@ from rig.xarm.errors import XArmError, link_lost
 from rig.xarm.report import RATES_HZ, ReportFrame, ReportSocket
 from rig.xarm.tracking import Ending, MotionWatch, arm_state, deadline_after, distance_mm
 from trajectories import Pose, Trajectory, plan_line
+
+if TYPE_CHECKING:
+    from xarm.wrapper import XArmAPI
 
 START_TOLERANCE_MM = 2.0
 READY_DELAY_S = 0.1  # SDK issue #59: a move sent sooner after set_state(0) is ignored
@@ -80,7 +83,7 @@ class XArm(ThreadedDevice[ReportSocket]):
         self._check = motion_check
         self._lock = threading.Lock()
         self._frames = threading.Condition(self._lock)
-        self._api = None
+        self._api: XArmAPI | None = None
         self._info: dict[str, str] = {}
         self._latest: ReportFrame | None = None
         self._motion: MotionWatch | None = None
@@ -162,7 +165,7 @@ class XArm(ThreadedDevice[ReportSocket]):
             if self._motion is not None:
                 raise RigError("the xArm is still moving: wait for is_moving to be False")
         sdk.raise_controller_error(api, "refusing to move")
-        frame = self._wait_frame(lambda f: True)
+        frame = self._latest_frame()
         if frame.state in (0, 1, 3, 6) or frame.cmdnum > 0:
             raise XArmError(9, "sdk", "the controller is still executing another motion")
         offset = distance_mm(frame.pose, trajectory.start)
@@ -223,7 +226,7 @@ class XArm(ThreadedDevice[ReportSocket]):
     def pose(self) -> Pose:
         """The measured TCP pose from the latest report (mm, degrees)."""
         self._require()
-        return Pose(*self._wait_frame(lambda f: True).pose)
+        return Pose(*self._latest_frame().pose)
 
     def go_home(self, speed_mm_s: float, acceleration_mm_s2: float) -> None:
         """Start a checked line from where the arm is to the home pose (after recovery)."""
@@ -299,8 +302,8 @@ class XArm(ThreadedDevice[ReportSocket]):
     # --- start-up ----------------------------------------------------------------------
 
     def _start_up(self) -> None:
-        api = self._api
-        frame = self._wait_frame(lambda f: True)
+        api = self._require()
+        frame = self._latest_frame()
         if frame.state in (0, 1, 3, 6) or frame.cmdnum > 0:
             # a motion queued before a lost link or a crashed script is still running
             sdk.call("set_state(4) of a leftover motion", api.set_state, 4)
@@ -338,7 +341,7 @@ class XArm(ThreadedDevice[ReportSocket]):
             self._frames.notify_all()
             watch = self._motion
             ending = watch.update(frame) if watch is not None else None
-        if ending is not None:
+        if watch is not None and ending is not None:
             self._finish(watch, ending)
         self._publish_state(frame, watch if ending is None else None)
 
@@ -347,7 +350,8 @@ class XArm(ThreadedDevice[ReportSocket]):
         if ending is Ending.HALTED:
             fault = sdk.halt_reason(self._api)
         elif ending is Ending.SHORT:
-            missed = distance_mm(watch.end_frame.pose, watch.target)
+            end = watch.end_frame  # set with the ending
+            missed = distance_mm(end.pose, watch.target) if end is not None else float("nan")
             fault = XArmError(
                 10,
                 "sdk",
@@ -355,7 +359,9 @@ class XArm(ThreadedDevice[ReportSocket]):
                 hint="check the arm and xArm Studio for another client; home before the next trial",
             )
         elif ending is Ending.TIMED_OUT:
-            self._api.set_state(4)
+            api = self._api
+            if api is not None:  # None once disconnect() has run: no link to stop it over
+                api.set_state(4)
             fault = XArmError(
                 100, "sdk", "the line was still running 1.5 × its planned time + 2 s later"
             )
@@ -386,7 +392,7 @@ class XArm(ThreadedDevice[ReportSocket]):
 
     # --- helpers -----------------------------------------------------------------------
 
-    def _require(self):
+    def _require(self) -> "XArmAPI":
         if self._api is None:
             raise NotConnectedError(self.name)
         return self._api
@@ -397,6 +403,13 @@ class XArm(ThreadedDevice[ReportSocket]):
         if fault is not None and (for_move or not self._fault_polled):
             self._fault_polled = True
             raise fault
+
+    def _latest_frame(self) -> ReportFrame:
+        """The latest frame (waiting up to 3 s for the first); raises a link fault."""
+        frame = self._wait_frame(lambda f: True)
+        if frame is None:  # a frame satisfies `True` as soon as there is one
+            raise link_lost(f"no report on port {self.report_port} within {_WAIT_S:g} s")
+        return frame
 
     def _wait_frame(self, predicate: Callable[[ReportFrame], bool]) -> ReportFrame | None:
         """The latest frame once it satisfies `predicate` (None after 3 s); raises a link fault."""

@@ -7,7 +7,7 @@ from rig.errors import ConfigError
 from rig.sim.wire.fake_xarm.server import CONTROL_PORT, DEFAULT_VERSION, FakeXArm
 
 
-def main(argv=None) -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m rig.sim.wire.fake_xarm", description=__doc__)
     parser.add_argument("--host", default="127.0.0.2", help="a 127.0.0.N address of its own")
     parser.add_argument(
@@ -29,6 +29,7 @@ def main(argv=None) -> None:
         pass
     finally:
         fake.stop()
+    return 0
 
 
 if __name__ == "__main__":
