@@ -66,7 +66,7 @@ def route_sdk_output() -> None:
 
     for name, module in list(sys.modules.items()):
         if name == "xarm" or name.startswith("xarm."):
-            module.print = _print  # shadows the builtin for that module only
+            vars(module)["print"] = _print  # shadows the builtin for that module only
     _routed = True
 
 

@@ -89,7 +89,7 @@ class FruitInGrasp:
             self.anchor = anchor
             self.rest_mm = rest + tomato.string_slack_mm
             self.k_string = tomato.string_stiffness_n_per_mm
-        self._ext = None
+        self._ext: float | None = None
 
     # --- what the sensors may see: positions, orientation, forces ------------------
 
@@ -100,7 +100,8 @@ class FruitInGrasp:
 
     def world_position(self, gripper_mm) -> tuple[float, float, float]:
         if self.free_pos is not None:
-            return tuple(self.free_pos)
+            x, y, z = self.free_pos
+            return (x, y, z)
         return (gripper_mm[0] + self.contact_pos_mm, gripper_mm[1], gripper_mm[2])
 
     def _calyx(self, centre) -> tuple[float, float, float]:
@@ -170,7 +171,7 @@ class FruitInGrasp:
     ) -> None:
         """Advance by `dt` seconds with the gripper at `gripper_mm` (mm, mm/s, mm/s²)."""
         if self.free_pos is not None:
-            self._fly(dt, t_ns)
+            self._fly(self.free_pos, dt, t_ns)
             return
         sp = self.specimen
         centre = (gripper_mm[0] + self.contact_pos_mm, gripper_mm[1], gripper_mm[2])
@@ -273,9 +274,9 @@ class FruitInGrasp:
         self.free_pos = [gripper_mm[0] + self.contact_pos_mm, gripper_mm[1], gripper_mm[2]]
         self.free_vel = [gripper_vel[0] + self.v, gripper_vel[1], gripper_vel[2]]
 
-    def _fly(self, dt: float, t_ns: int) -> None:
-        """Out of the fingers: gravity, the string if it still holds, a little drag."""
-        p, v = self.free_pos, self.free_vel
+    def _fly(self, p: list[float], dt: float, t_ns: int) -> None:
+        """Out of the fingers (at `p`, moved in place): gravity, the string, a little drag."""
+        v = self.free_vel
         fx, fy, fz = self._pull(p, dt, t_ns)
         for i, f in enumerate((fx, fy, fz)):
             a = f / self.m_kg * 1000.0 - AIR_DAMPING_PER_S * v[i]

@@ -9,6 +9,7 @@ as an eye sees it, not the simulator's slip flag).
 
 from collections.abc import Callable
 
+from rig.sim.physics.contact import FruitInGrasp
 from rig.sim.physics.specimen import Specimen
 from rig.sim.physics.world import SimWorld
 
@@ -31,7 +32,7 @@ class SimOperator:
         self.world.seat(self.specimens[trial_index - 1], on_magnet, trial_index)
         self._press_at_ns = None
         self._pressed = False
-        self._start_mm = None
+        self._start_mm: float | None = None
 
     def unseat(self) -> None:
         self.world.unseat()
@@ -42,7 +43,7 @@ class SimOperator:
             return
         sp = g.specimen
         seen = g.tension_n >= sp.operator_threshold_n
-        if self.world.realistic and g.free_pos is None:
+        if isinstance(g, FruitInGrasp) and g.free_pos is None:  # the realistic world
             if self._start_mm is None and self.world.arm_moving:
                 self._start_mm = g.contact_pos_mm
             if self._start_mm is not None:

@@ -63,7 +63,7 @@ class SimWorld:
         self.trial_index = 0
         self.noise = np.random.default_rng([seed, 0])
         self._emitters: list[_Emitter] = []
-        self._next_emit_ns = None
+        self._next_emit_ns: int | None = None
         self._external: tuple | None = None  # (start xyz, end xyz, t0, span) of a driven move
         self.realistic = config.sim.realistic
         # called with the hand's mechanics (every 2 ms) after the physics: a sensor's own
@@ -83,7 +83,7 @@ class SimWorld:
             self._vel = [0.0, 0.0, 0.0]
             self.accel = [0.0, 0.0, 0.0]  # rigid motion of the gripper, mm/s²
             self.speed_mm_s = 0.0
-            self._traj_pos: list | None = None
+            self._traj_pos: list[list[float]] = []  # the trajectory's positions, 1 ms apart
 
     # --- devices register here -------------------------------------------------------
 
@@ -153,11 +153,12 @@ class SimWorld:
 
     def set_magnet(self, on: bool) -> None:
         self.magnet_on = on
-        if not on and self.grasp is not None and self.grasp.on_magnet:
-            if self.realistic:
-                self.grasp.release_anchor(self.t_ns)
+        g = self.grasp  # a FruitInGrasp in the realistic world, a GraspState in the ideal one
+        if not on and g is not None and g.on_magnet:
+            if isinstance(g, FruitInGrasp):
+                g.release_anchor(self.t_ns)
             else:
-                grasp.release_anchor(self.grasp, self.t_ns)
+                grasp.release_anchor(g, self.t_ns)
 
     # --- time ------------------------------------------------------------------------
 
@@ -202,7 +203,7 @@ class SimWorld:
         velocity = (self.gripper - previous) / STEP_S
         self.gripper_accel = (velocity - self.gripper_velocity) / STEP_S
         self.gripper_velocity = velocity
-        if self.grasp is not None:
+        if isinstance(self.grasp, grasp.GraspState):  # the ideal world's
             grasp.step(
                 self.grasp, self.gripper, float(self.gripper_accel[0]), self.valve_on, STEP_S, t
             )
@@ -243,7 +244,7 @@ class SimWorld:
         vel = self._vel
         g = self.grasp
         hand = self.hand
-        if g is not None:
+        if isinstance(g, FruitInGrasp):  # the realistic world's
             g.step(pos, vel, self.accel, hand.pressure, STEP_S, t)
             held = g.free_pos is None
             between = g.specimen.diameter_mm if held else None

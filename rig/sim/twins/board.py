@@ -19,6 +19,7 @@ import numpy as np
 from rig import units
 from rig.board.features import BOARD_FEATURES, IMU_NAMES
 from rig.samples import BoardReading
+from rig.sim.physics.grasp import GraspState
 from rig.sim.physics.world import SimWorld
 from rig.sim.twins.stream import SimStream
 
@@ -117,7 +118,9 @@ class SimSensorBoard(SimStream):
         if self._signals is not None:
             return self._signals.raw_counts(t_ns)
         w = self.world
-        g = w.grasp
+        g = w.grasp  # the ideal world's (the realistic one has its own signals above)
+        if not isinstance(g, GraspState):
+            g = None
         rng = w.noise
         dt = 1.0 / self.rate_hz
         carried = g.friction_n if g is not None else 0.0
@@ -204,6 +207,7 @@ class SimSensorBoard(SimStream):
             fsr_counts(tactile_force, FSR400_OHM_NEWTON),
         )
         noise = rng.normal(0, ADC_NOISE_COUNTS, 3)
-        return tuple(
+        ir_c, tension_c, tactile_c = (
             int(min(1023, max(0, round(v + n)))) for v, n in zip(values, noise, strict=True)
         )
+        return ir_c, tension_c, tactile_c

@@ -113,8 +113,8 @@ class RealisticBoardSignals:
         tactile = self.tactile_fsr.counts(self.silicone(force, dt), dt)
 
         ir = self.ir.counts(g, pos, t_s, noise[3])
-        adc = tuple(
+        ir_c, tension_c, tactile_c = (
             int(min(1023, max(0, round(v + n))))
             for v, n in zip((ir, tension, tactile), noise[:3], strict=True)
         )
-        return imu, adc
+        return imu, (ir_c, tension_c, tactile_c)

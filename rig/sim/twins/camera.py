@@ -16,6 +16,7 @@ import numpy as np
 from rig.errors import DeviceError
 from rig.features import Feature
 from rig.samples import CameraFrame, Sample
+from rig.sim.physics.grasp import GraspState
 from rig.sim.physics.world import SimWorld
 from rig.sim.twins.stream import SimStream
 
@@ -71,8 +72,11 @@ class SimCamera(SimStream):
             self._pipeline.stop()
 
     def measure(self, t_ns: int) -> CameraFrame:
-        g = self.world.grasp
+        g = self.world.grasp  # the ideal world's (the realistic one renders in its pipeline)
+        if not isinstance(g, GraspState):
+            g = None
         closing = g.pressure if g is not None else 0.0
+        key: tuple
         if g is None or not g.in_grasp:
             key = (None, round(closing, 2))
         else:

@@ -60,9 +60,9 @@ class ImuParts:
         # one 18 x 18 map from the three parts' physical inputs to their counts
         self.matrix = np.zeros((18, 18))
         for i in range(3):
-            a, b = 6 * i, 6 * i + 3
-            self.matrix[a:b, a:b] = self.accel_matrix[i]
-            self.matrix[b : b + 3, b : b + 3] = self.gyro_matrix[i]
+            lo, mid = 6 * i, 6 * i + 3
+            self.matrix[lo:mid, lo:mid] = self.accel_matrix[i]
+            self.matrix[mid : mid + 3, mid : mid + 3] = self.gyro_matrix[i]
 
     def offsets(self, temperature_c: float) -> np.ndarray:
         """Offsets [3][6] in counts at `temperature_c`."""

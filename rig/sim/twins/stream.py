@@ -1,5 +1,7 @@
 """What every simulated streaming device shares: the lifecycle of `rig.streaming`."""
 
+from collections.abc import Callable
+
 from rig.samples import Sample
 from rig.sim.physics.world import SimWorld
 from rig.streaming import StreamingDevice
@@ -37,7 +39,7 @@ class SimStream(StreamingDevice):
 
     # the realistic world's devices stamp samples as their real drivers would: a best
     # estimate of capture time and a later receive time (`rig.sim.twins.latency`)
-    _stamps = None
+    _stamps: Callable[[int], tuple[int, int]] | None = None
 
     def _emit(self, t_ns: int) -> None:
         if not (self._connected and self.has_subscribers):

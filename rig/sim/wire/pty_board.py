@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rig.board import protocol as wire
-from rig.errors import ConfigError
+from rig.errors import ConfigError, RigError
 from rig.sim.wire.board_source import RawCounts, Source, WorldSource
 from rig.sim.wire.usb_link import USB_FLUSH_NS, device_micros, next_flush_ns
 
@@ -192,7 +192,19 @@ class PtyBoard:
 
     def monotonic_ns(self, t_ns: int) -> int:
         """A time its source was handed (from the board's origin) on the host's monotonic clock."""
-        return t_ns + self._origin_ns
+        return t_ns + self._origin()
+
+    def _origin(self) -> int:
+        """When the first sketch started: the origin of the times handed to the source."""
+        if self._origin_ns is None:
+            raise RigError("the simulated board has not booted yet: connect to it first")
+        return self._origin_ns
+
+    def _sketch_start(self) -> int:
+        """When the running sketch started (micros() = 0); asked only while one runs."""
+        if self._sketch_ns is None:
+            raise RigError("the simulated board's sketch is not running")
+        return self._sketch_ns
 
     def _plug(self, now: int | None = None) -> None:
         self._unplug()
@@ -274,7 +286,7 @@ class PtyBoard:
         self._stall_until = now + round(ms * 1e6)
 
     def _micros(self, t_ns: int) -> int:
-        return device_micros(max(0, t_ns - self._sketch_ns), self.drift_ppm)
+        return device_micros(max(0, t_ns - self._sketch_start()), self.drift_ppm)
 
     def _hello(self, t_ns: int) -> wire.Hello:
         features = wire.FEATURE_OUTPUTS | (wire.FEATURE_NAU7802 if self.loadcell else 0)
@@ -285,13 +297,14 @@ class PtyBoard:
 
     def _produce(self, until_ns: int) -> None:
         """Make every frame that leaves the UART by `until_ns`."""
+        sketch, origin = self._sketch_start(), self._origin()
         while True:
-            capture = self._sketch_ns + round(self._tick * self._period_ns)
+            capture = sketch + round(self._tick * self._period_ns)
             send = capture + self.latency_ns
             if send > until_ns:
                 return
             self._tick += 1
-            counts = self.source(capture - self._origin_ns)
+            counts = self.source(capture - origin)
             if capture < self._stall_until:
                 self._skipped = True  # the board hangs: this tick never becomes a frame
                 continue

@@ -131,8 +131,11 @@ class SimSerialAmplifier:
         self._pending += chunk
         self.lines_sent += 1
         self.garbage_sent += garbage
+        master = self._master
+        if master is None:  # closed by an unplug between two lines
+            return
         try:
-            written = os.write(self._master, self._pending)
+            written = os.write(master, self._pending)
         except BlockingIOError:
             return
         del self._pending[:written]

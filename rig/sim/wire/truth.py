@@ -26,7 +26,7 @@ class WireTruthStream:
     def __init__(self, rate_hz: float, to_session_ns: Callable[[int], int]) -> None:
         self.rate_hz = rate_hz
         self._to_session_ns = to_session_ns
-        self._publisher = Publisher()
+        self._publisher: Publisher[Sample] = Publisher()
         self._connected = False
 
     def connect(self) -> None:

@@ -26,6 +26,7 @@ from rig.config import (
     XArmConfig,
     XArmOutputConfig,
 )
+from rig.errors import RigError
 from rig.sim.physics.operator import SimOperator
 from rig.sim.physics.world import SimWorld
 from rig.sim.twins.board import SimSensorBoard
@@ -60,11 +61,15 @@ class _DrivenSource:
     def __init__(self, rig: "WireSimRig") -> None:
         self.rig = rig
         self.board = SimSensorBoard(rig.world, rig.config.board.rate_hz)
-        self._valve = self._magnet = None
+        self._valve: bool | None = None
+        self._magnet: bool | None = None
 
     def __call__(self, t_ns: int):
         rig, world = self.rig, self.rig.world
-        outputs = rig.fake.cgpio_outputs
+        fake, pty_board = rig.fake, rig.board
+        if fake is None or pty_board is None:  # the pty board runs only between start and stop
+            raise RigError("the wire-level simulators are not running")
+        outputs = fake.cgpio_outputs
         with rig.lock:
             valve, magnet = bool(outputs[VALVE_PIN]), bool(outputs[MAGNET_PIN])
             if valve != self._valve:
@@ -72,9 +77,9 @@ class _DrivenSource:
             if magnet != self._magnet:
                 self._magnet = magnet
                 world.set_magnet(magnet)
-            world.advance_following(t_ns, rig.fake.position)
+            world.advance_following(t_ns, fake.position)
             for truth in rig.truths:  # t_ns counts from the board's origin on the host clock
-                truth.sample(rig.board.monotonic_ns(t_ns), world)
+                truth.sample(pty_board.monotonic_ns(t_ns), world)
             imu, adc = self.board.raw_counts(t_ns)
             g = world.grasp
             force = g.friction_n if g is not None else 0.0
@@ -231,11 +236,14 @@ def _write_camera_file(path: Path, config: RigConfig, seed: int) -> None:
     cam = config.camera
     width, height, fps = cam.width, cam.height, 30.0
     renderer = SimCamera(SimWorld(config, seed), width, height, fps)
-    writer = cv2.VideoWriter(os.fspath(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (width, height))
+    writer = cv2.VideoWriter(os.fspath(path), cv2.VideoWriter.fourcc(*"MJPG"), fps, (width, height))
     try:
         for i in range(int(CAMERA_SECONDS * fps)):
             closing = min(1.0, i / 15)
             jpeg = renderer._render((27.0, 0.0, round(closing, 2)))
-            writer.write(cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR))
+            frame = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
+            if frame is None:
+                raise RigError("the simulated camera rendered a JPEG that does not decode")
+            writer.write(frame)
     finally:
         writer.release()

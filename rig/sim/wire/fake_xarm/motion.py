@@ -51,17 +51,18 @@ class Line:
     def pose(self, t: float) -> Pose6:
         s, _ = self.at(t)
         f = s / self.length if self.length > 0 else 1.0
-        xyz = [a + f * (b - a) for a, b in zip(self.start[:3], self.end[:3], strict=True)]
-        rpy = [a + f * d for a, d in zip(self.start[3:], self._turn, strict=True)]
-        return (*xyz, *rpy)
+        x, y, z = (a + f * (b - a) for a, b in zip(self.start[:3], self.end[:3], strict=True))
+        roll, pitch, yaw = (a + f * d for a, d in zip(self.start[3:], self._turn, strict=True))
+        return (x, y, z, roll, pitch, yaw)
 
     def velocity(self, t: float) -> tuple[float, float, float]:
         _, v = self.at(t)
         if self.length == 0:
             return (0.0, 0.0, 0.0)
-        return tuple(
+        vx, vy, vz = (
             v * (b - a) / self.length for a, b in zip(self.start[:3], self.end[:3], strict=True)
         )
+        return (vx, vy, vz)
 
     def halt(self, t: float, decel: float) -> float:
         """Decelerate at `decel` from time `t` to rest; return when it comes to rest."""

@@ -205,11 +205,14 @@ class FakeXArm:
                 selector.register(listener, selectors.EVENT_READ)
             while self._running.is_set():
                 for key, _ in selector.select(timeout=_POLL_S):
+                    ready = key.fileobj
+                    if not isinstance(ready, socket.socket):  # we registered only sockets
+                        continue
                     try:
-                        conn, _addr = key.fileobj.accept()
+                        conn, _addr = ready.accept()
                     except OSError:
                         continue  # closed by stop() while we looked
-                    port = self._listeners.get(key.fileobj)
+                    port = self._listeners.get(ready)
                     with self._conn_lock:
                         self._connections.append(conn)
                     if port == self.control_port:
