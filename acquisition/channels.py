@@ -3,6 +3,7 @@
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 from pydantic import BaseModel
 
@@ -22,7 +23,8 @@ class ChannelSpec:
     schema_encoding: str
     schema_data: bytes
     message_encoding: str
-    encode: Callable[[object, int], bytes] = field(repr=False)
+    # the payload's type is the topic's own (a CameraFrame, a dict of readings, ...)
+    encode: Callable[[Any, int], bytes] = field(repr=False)
     metadata: dict[str, str] = field(default_factory=dict)
     queue_capacity: int = 4096
 

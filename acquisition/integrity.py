@@ -23,7 +23,7 @@ import hashlib
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import IO, TYPE_CHECKING, cast
 
 from mcap.records import Chunk, Footer, Metadata
 from mcap.stream_reader import StreamReader, breakup_chunk
@@ -125,7 +125,9 @@ def _scan(path: Path, size: int) -> FileCheck:
     hashing = _HashingReader(f)
     with f:
         try:
-            for record in StreamReader(hashing, emit_chunks=True, validate_crcs=True).records:
+            # mcap types its stream as IO[bytes]; it calls only what _HashingReader has
+            stream = cast(IO[bytes], hashing)
+            for record in StreamReader(stream, emit_chunks=True, validate_crcs=True).records:
                 if isinstance(record, Chunk):
                     _check_chunk(record)
                 elif isinstance(record, Metadata):
@@ -301,7 +303,7 @@ def last_recorded_ns(session: "Session") -> int:
             if a.state == "partial":
                 latest = max(latest, _scan_last_ns(a.path))
                 continue
-            stats = open_trial(a.path).summary.statistics
+            stats = open_trial(a.path).statistics
         except (OSError, RecordingError):
             continue
         if stats is not None and stats.message_count:

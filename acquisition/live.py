@@ -15,10 +15,15 @@ import time
 from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from acquisition.channels import ChannelSpec
 from rig.errors import RigError
 from rig.samples import Sample
+
+if TYPE_CHECKING:
+    import foxglove
+    from foxglove.websocket import ServerListener
 
 HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
@@ -56,14 +61,14 @@ class LiveServer:
         self.host, self.name = host, name
         self._port = port
         self._specs: dict[str, ChannelSpec] = {}
-        self._channels: dict[str, object] = {}
+        self._channels: dict[str, foxglove.Channel] = {}
         self._queues: dict[str, deque] = {}
         self._wanted: set[str] = set()  # topics some client subscribes to
         self._subscribers: dict[str, int] = {}
         self._lock = threading.Lock()
         self._stats = LiveStats()
-        self._server = None
-        self._context = None
+        self._server: foxglove.WebSocketServer | None = None
+        self._context: foxglove.Context | None = None
         self._thread: threading.Thread | None = None
         self._closing = threading.Event()
         self._watched = threading.Event()  # set while some client subscribes to a topic
@@ -84,7 +89,7 @@ class LiveServer:
                 host=self.host,
                 port=self._port,
                 context=self._context,
-                server_listener=_Listener(self),
+                server_listener=_listener(self),
             )
         except Exception as e:  # foxglove raises its own error type for a port in use
             self.close()
@@ -226,14 +231,15 @@ class LiveServer:
             self._watched.clear()
 
 
-class _Listener:
+def _listener(live: LiveServer) -> "ServerListener":
     """foxglove's server listener: which topics have subscribers (called on its thread)."""
+    from foxglove.websocket import ServerListener
 
-    def __init__(self, live: LiveServer) -> None:
-        self.live = live
+    class _Listener(ServerListener):  # the protocol's other callbacks do nothing
+        def on_subscribe(self, client, channel) -> None:
+            live._subscribed(channel.topic, +1)
 
-    def on_subscribe(self, client, channel) -> None:
-        self.live._subscribed(channel.topic, +1)
+        def on_unsubscribe(self, client, channel) -> None:
+            live._subscribed(channel.topic, -1)
 
-    def on_unsubscribe(self, client, channel) -> None:
-        self.live._subscribed(channel.topic, -1)
+    return _Listener()

@@ -6,11 +6,14 @@ the ones the journal recorded is `acquisition.integrity`'s question.
 """
 
 import json
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from mcap.reader import make_reader
+from mcap.records import Statistics
+from mcap.summary import Summary
 from mcap_protobuf.decoder import DecoderFactory
 
 from acquisition.channels import IMAGE_SCHEMA
@@ -33,19 +36,28 @@ class TrialFile:
         try:
             with open(self.path, "rb") as f:
                 reader = make_reader(f, validate_crcs=True)
-                self.summary = reader.get_summary()
+                summary = reader.get_summary()
                 self.metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
         except OSError as e:
             raise RecordingError(f"{self.path} cannot be opened ({e.strerror or e})") from e
         except Exception as e:  # noqa: BLE001 - a damaged file makes the library raise anything
             raise _unreadable(self.path, e) from e
-        if self.summary is None:
+        if summary is None:
             raise _unreadable(self.path, None)
+        self.summary: Summary = summary
+
+    @property
+    def statistics(self) -> Statistics:
+        """The summary's statistics record (our recorder always writes one)."""
+        stats = self.summary.statistics
+        if stats is None:
+            raise _unreadable(self.path, None)
+        return stats
 
     @property
     def topics(self) -> dict[str, int]:
         """Message count per topic."""
-        counts = self.summary.statistics.channel_message_counts
+        counts = self.statistics.channel_message_counts
         return {ch.topic: counts.get(cid, 0) for cid, ch in self.summary.channels.items()}
 
     @property
@@ -80,14 +92,18 @@ class TrialFile:
                 yield Message(channel.topic, message.log_time, message.publish_time, decoded)
 
 
-_image_decoder = None
+_image_decoder: Callable[[bytes], Any] | None = None
 
 
 def _decode_image(schema, data: bytes) -> bytes:
     global _image_decoder
-    if _image_decoder is None:
-        _image_decoder = DecoderFactory().decoder_for("protobuf", schema)
-    return bytes(_image_decoder(data).data)
+    decoder = _image_decoder
+    if decoder is None:
+        decoder = DecoderFactory().decoder_for("protobuf", schema)
+        if decoder is None:
+            raise RecordingError(f"the camera's schema {schema.name} has no protobuf decoder")
+        _image_decoder = decoder
+    return bytes(decoder(data).data)
 
 
 def open_trial(path: Path) -> TrialFile:

@@ -14,6 +14,7 @@ import time
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO, cast
 
 from mcap.writer import CompressionType, Writer
 
@@ -94,8 +95,8 @@ class _TopicQueue:
         self.sequence = 0
         self.dropped = 0
         self.written = 0
-        self.first_ns = None
-        self.last_ns = None
+        self.first_ns: int | None = None
+        self.last_ns: int | None = None
 
 
 class TrialRecorder:
@@ -140,7 +141,7 @@ class TrialRecorder:
         self._closing = False
         self._error: BaseException | None = None
         self._thread: threading.Thread | None = None
-        self._file = None
+        self._file: _HashingFile  # opened by start(), before the writer thread runs
 
     # --- producer side ---------------------------------------------------------------
 
@@ -227,7 +228,8 @@ class TrialRecorder:
             # data CRCs too: then a reader can check every byte of the data section, the
             # message indexes between the chunks included, not only the chunks themselves
             writer = Writer(
-                self._file,
+                # mcap types its output as IO; _HashingFile forwards every file method to one
+                cast(IO[bytes], self._file),
                 chunk_size=self._chunk_size,
                 compression=self._compression,
                 enable_data_crcs=True,

@@ -134,8 +134,12 @@ def _trial_table(a) -> Table:
     for col in ("topic", "messages", "rate Hz", "nominal Hz", "dropped"):
         table.add_column(col, justify="left" if col == "topic" else "right")
     for topic, count in sorted(trial.topics.items()):
-        first, last = timing.get(topic, (None, None))
-        rate = (count - 1) / ((last - first) / 1e9) if count > 1 and last > first else None
+        span = timing.get(topic)
+        rate = (
+            (count - 1) / ((span[1] - span[0]) / 1e9)
+            if span is not None and count > 1 and span[1] > span[0]
+            else None
+        )
         nominal = trial.channel_metadata(topic).get("rate_hz", "")
         table.add_row(
             escape(topic),
