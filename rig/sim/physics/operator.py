@@ -47,7 +47,7 @@ class SimOperator:
             if self._start_mm is None and self.world.arm_moving:
                 self._start_mm = g.contact_pos_mm
             if self._start_mm is not None:
-                seen |= g.contact_pos_mm - self._start_mm >= sp.operator_sees_slide_mm
+                seen |= g.contact_pos_mm - self._start_mm >= g.specimen.operator_sees_slide_mm
         if self._press_at_ns is None and seen:
             self._press_at_ns = t_ns + int(sp.operator_delay_s * 1e9)
         if self._press_at_ns is not None and t_ns >= self._press_at_ns:

@@ -56,16 +56,18 @@ class RealisticCameraPipeline:
             float(self.renderer.bg_u.mean()) - 128,
             float(self.renderer.bg_v.mean()) - 128,
         )
-        self._last_centre = None
+        self._last_centre: tuple[float, float] | None = None
         self._pending: deque = deque()
         self._pool: ThreadPoolExecutor | None = None
         self._index = 0
 
     # --- lifecycle -------------------------------------------------------------------
 
-    def start(self) -> None:
+    def start(self) -> ThreadPoolExecutor:
+        """Start the render threads if they are not running; the pool they run in."""
         if self._pool is None:
             self._pool = ThreadPoolExecutor(self.cfg.render_threads, "sim-camera")
+        return self._pool
 
     def stop(self) -> None:
         self._pending.clear()
@@ -80,10 +82,10 @@ class RealisticCameraPipeline:
             self._pending.clear()
             self._last_centre = None
             return
-        self.start()
+        pool = self.start()
         shot = self._shot()
         seed = (self.world.seed, self.world.trial_index, shot.index)
-        self._pending.append((t_ns, self._pool.submit(self._encode, shot, seed)))
+        self._pending.append((t_ns, pool.submit(self._encode, shot, seed)))
         while len(self._pending) > self.cfg.pipeline_frames:
             t0, future = self._pending.popleft()
             frame = CameraFrame(
