@@ -110,7 +110,7 @@ class TrialRecording:
             file=self.recorder.partial_path.name if failed else self.recorder.path.name,
             qa="" if failed else outcome["qa"],
             qa_reason="" if failed else outcome["qa_reason"],
-            reason=describe(error) if failed and not reason else reason,
+            reason=describe(error) if error is not None and not reason else reason,
             notes=list(notes),
             specimen_id=specimen_id,
         )

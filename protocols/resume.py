@@ -52,7 +52,7 @@ def plan_resume(session: Session, n: int, min_free_mb: float = 0.0) -> ResumePla
 
 def standing(session: Session, n: int) -> ResumePlan:
     """Which trials stand and which are to run again; reads, never writes."""
-    last_word = {}
+    last_word: dict[str, dict] = {}
     for entry in session.journal.entries():
         if entry.get("kind") in ("trial_finished", "trial_aborted") and entry.get("file"):
             last_word[entry["file"]] = entry
@@ -61,11 +61,11 @@ def standing(session: Session, n: int) -> ResumePlan:
         latest = session.latest_attempt(index)
         if latest is None or latest.state != "finished":
             continue
-        entry = last_word.get(latest.path.name)
-        if entry is None or entry["kind"] != "trial_finished" or entry.get("qa") == "fail":
+        word = last_word.get(latest.path.name)
+        if word is None or word["kind"] != "trial_finished" or word.get("qa") == "fail":
             continue
-        check = check_file(latest.path, entry.get("sha256") or None)
-        if not entry.get("sha256") or not check.intact:
+        check = check_file(latest.path, word.get("sha256") or None)
+        if not word.get("sha256") or not check.intact:
             problem = check.problem or "the journal recorded no sha256 for it"
             problems.append(
                 f"{latest.path.name}: {problem}; it is kept as it is and the trial is run again"

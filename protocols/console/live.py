@@ -30,7 +30,7 @@ class LiveTraces:
         self.seconds = seconds
         length = max(2, int(seconds * rate_hz))
         self._lock = threading.Lock()
-        self._traces = {name: deque(maxlen=length) for name in TRACES}
+        self._traces: dict[str, deque[float]] = {name: deque(maxlen=length) for name in TRACES}
         self._times: dict[str, deque] = {}
         self._counts: dict[str, int] = {}
 

@@ -2,6 +2,7 @@
 
 from collections import Counter
 
+from rich.console import JustifyMethod
 from rich.table import Table
 from rich.text import Text
 
@@ -45,7 +46,12 @@ def streams_table(
 ) -> Table:
     """Per stream: achieved rate against nominal, and the recorder's drops."""
     table = Table(box=None, padding=(0, 1), header_style="bold dim")
-    for col, justify in (("stream", "left"), ("Hz", "right"), ("nominal", "right")):
+    columns: tuple[tuple[str, JustifyMethod], ...] = (
+        ("stream", "left"),
+        ("Hz", "right"),
+        ("nominal", "right"),
+    )
+    for col, justify in columns:
         table.add_column(col, justify=justify, no_wrap=True)
     table.add_column("dropped", justify="right", no_wrap=True)
     for topic, want in nominal.items():
