@@ -158,7 +158,7 @@ def trial_events(
         return int(hits[0]) if len(hits) else None
 
     s, f = first(picked), first(failed)
-    e = s if s is not None else f if f is not None else n
+    end = s if s is not None else f if f is not None else n
     outcome = "successful_pick" if s is not None else "failed_grasp" if f is not None else "held"
     intervals = [(max(0, a - T), min(n, b + T)) for a, b in runs(y_true == slip)]
     slip_eps = episodes(y_pred == slip, G)
@@ -179,7 +179,7 @@ def trial_events(
     if s is not None and not connected:
         count("missed_successful_pick", s)
     for ep in lasting(pick_eps):
-        if ep[0] < e - T:
+        if ep[0] < end - T:
             count("false_successful_pick", ep[0])
 
     if f is not None:

@@ -123,7 +123,8 @@ def sensor_columns(features: list[dict], sensor: str) -> list[str]:
 
 def columns(features: list[dict], sensors: SensorSet) -> tuple[list[str], list[str]]:
     """(periodic columns, other columns) of a sensor set; refuses a sensor with none."""
-    periodic, other = [], []
+    periodic: list[str] = []
+    other: list[str] = []
     for name in sensors.names:
         cols = sensor_columns(features, name)
         if not cols:
