@@ -10,6 +10,7 @@ ran) is a fault at run time: one line naming the file, exit code 1.
 import argparse
 import errno
 import sys
+from typing import NoReturn
 
 from rich.console import Console
 from rich.markup import escape
@@ -74,7 +75,7 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     """argparse, but a bad argument is one line that says where the help is."""
 
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         raise UsageError(f"{self.prog}: error: {message} (see `{self.prog} --help`)")
 
 
