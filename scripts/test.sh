@@ -21,6 +21,8 @@ if ! command -v chromium >/dev/null 2>&1; then
 fi
 .venv/bin/ruff check .
 .venv/bin/lint-imports
+# the type checker over every package ([tool.mypy] in pyproject.toml says what it checks)
+.venv/bin/mypy
 if [ -x scripts/check_firmware.sh ]; then
     scripts/check_firmware.sh
 fi
