@@ -26,14 +26,12 @@ It prints both tables and writes bench/results/board.json.
 import argparse
 import json
 import multiprocessing
-import platform
-import subprocess
 import time
-from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 
+from machine import machine  # bench/machine.py, beside this script
 from rig.board import ArduinoBoard, ClockFit
 from rig.board.clockfit import REFIT_US, WINDOW_US
 from rig.clock import MonotonicClock
@@ -181,21 +179,6 @@ def bench_stream(seconds: float, drift_ppm: float) -> dict:
         "capture_time_error": summarise((log_ns - capture)[keep] / 1e6),
         "fitted_drift_ppm": board.clock_fit.snapshot().drift_ppm,
         "host_process_cpu_percent": 100.0 * cpu / seconds,
-    }
-
-
-def machine() -> dict:
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
-        ).stdout.strip()
-    except OSError:
-        commit = ""
-    return {
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "commit": commit,
-        "date": datetime.now(UTC).isoformat(timespec="seconds"),
     }
 
 

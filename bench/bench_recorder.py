@@ -38,13 +38,10 @@ import argparse
 import gc
 import json
 import os
-import platform
 import shutil
 import statistics
-import subprocess
 import tempfile
 import time
-from datetime import UTC, datetime
 from pathlib import Path
 
 import cv2
@@ -55,6 +52,7 @@ from mcap.writer import CompressionType, Writer
 from acquisition import TrialRecorder
 from acquisition.channels import ChannelSpec, events_channel, image_channel, json_channel
 from acquisition.recorder import LIBRARY
+from machine import machine  # bench/machine.py, beside this script
 from rig.samples import ArmState, BoardReading, CameraFrame, Event, ForceReading, Sample, SimTruth
 from rig.sim.twins.arm import SimArm
 from rig.sim.twins.board import SimSensorBoard
@@ -296,35 +294,6 @@ def check_file(path: Path, expected: int) -> None:
 
 
 # --- the report ------------------------------------------------------------------------
-
-
-def machine() -> dict:
-    model = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            cwd=Path(__file__).parent,
-            timeout=5,
-        ).stdout.strip()
-    except (OSError, subprocess.TimeoutExpired):
-        commit = "unknown"
-    return {
-        "nproc": os.cpu_count(),
-        "cpu": model,
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "git_commit": commit or "unknown",
-    }
 
 
 def summarise(runs: list[dict], info: dict) -> dict:

@@ -33,15 +33,12 @@ It prints a table and writes bench/results/sim.json.
 
 import argparse
 import json
-import os
-import platform
-import subprocess
 import tempfile
 import time
 from collections import Counter
-from datetime import UTC, datetime
 from pathlib import Path
 
+from machine import machine  # bench/machine.py, beside this script
 from protocols import start_session
 from rig.config import RigFile, read_rig
 
@@ -49,35 +46,6 @@ RESULTS = Path(__file__).resolve().parent / "results"
 PROTOCOLS = ("slip", "pick")
 SESSION_TRIALS = 50  # the size of session the extrapolation is for
 TARGET_X_REALTIME = 20.0
-
-
-def machine() -> dict:
-    model = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            cwd=Path(__file__).parent,
-            timeout=5,
-        ).stdout.strip()
-    except (OSError, subprocess.TimeoutExpired):
-        commit = "unknown"
-    return {
-        "nproc": os.cpu_count(),
-        "cpu": model,
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "git_commit": commit or "unknown",
-    }
 
 
 MODES = ("realistic", "ideal_cache_on", "ideal_cache_off")

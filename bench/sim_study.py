@@ -30,6 +30,9 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from analysis.events import EVENTS
+from analysis.sensors import SENSORS
+
 ROOT = Path(__file__).resolve().parents[1]
 # the `rig` command of this environment, as the README runs it
 RIG = [str(Path(sys.executable).with_name("rig"))]
@@ -37,16 +40,6 @@ MIXED = ROOT / "rig" / "rigs" / "sim-mixed.toml"
 PLANT = ROOT / "rig" / "rigs" / "sim-plant.toml"
 CLASSES = ("no_slip", "slip", "failed_grasp", "successful_pick")
 CLASS_LABELS = ("No Slip", "Slip", "Failed Grasp", "Successful Pick")
-SENSORS = (
-    "imu",
-    "ir",
-    "tension",
-    "tactile",
-    "camera_com",
-    "camera_regions",
-    "camera_pixels",
-    "camera_pca",
-)
 SENSOR_LABELS = ("IMU", "IR", "Tension", "Tactile", "COM", "Regions", "Pixel", "PCA")
 # the paper's ablation table (validation F1 %): RF, LSTM; per sensor: NS, S, FG, SP
 PAPER_ABLATION = {
@@ -59,15 +52,6 @@ PAPER_ABLATION = {
     "camera_pixels": ((93, 65, 100, 71), (95, 66, 100, 68)),
     "camera_pca": ((94, 73, 98, 71), (93, 72, 97, 72)),
 }
-EVENTS = (
-    "missed_slip",
-    "false_slip",
-    "missed_successful_pick",
-    "false_successful_pick",
-    "missed_failed_grasp",
-    "false_failed_grasp",
-    "unsustained_successful_pick",
-)
 EVENT_LABELS = (
     "Missed Slips",
     "False Slips",
