@@ -188,11 +188,18 @@ class TrialRecorder:
 
         With `wait`, returns once it is on disk: a crash from then on loses nothing before it.
         """
+        if self._thread is None:
+            raise RecordingError(f"{self.path.name}: flush() needs a started recorder")
         with self._cond:
             self._flush_requested += 1
             generation = self._flush_requested
             self._cond.notify_all()
             while wait and self._flush_done < generation and self._error is None:
+                if not self._thread.is_alive():  # the writer is gone: nobody will flush
+                    self._error = self._error or RecordingError(
+                        f"{self.path.name}: the writer thread stopped before this flush"
+                    )
+                    break
                 self._cond.wait(0.1)
             self._raise_if_failed()
 

@@ -417,3 +417,9 @@ def test_recorder_stats_is_what_finish_returns(tmp_path):
     assert isinstance(stats, RecorderStats)
     assert stats.messages == {"/force": 0}
     assert stats.first_ns == {}
+
+
+def test_a_flush_of_a_recorder_that_never_started_fails_instead_of_waiting_forever(tmp_path):
+    rec = recorder(tmp_path, [FORCE])
+    with pytest.raises(RecordingError, match="needs a started recorder"):
+        rec.flush()
