@@ -6,7 +6,7 @@
 
 What it checks, and counts:
 
-- **board frames** (`rig.board.protocol`: the `Deframer`, COBS, CRC-16, `parse`): seeded
+- **board frames** (`rig.board.protocol`: the `Deframer`, COBS, CRC-32, `parse`): seeded
   random inputs, each either random bytes or a stream of valid frames (samples, HELLO,
   STATUS, commands) damaged the way a serial line damages them — bit flips, bytes
   dropped, inserted or overwritten, truncation, a burst, splices. The pipeline may raise
@@ -21,10 +21,10 @@ What it checks, and counts:
   mutation, N runs in a child process (libFuzzer ends its process itself). Any exception
   but `FrameError` is a crash. The input is also an XOR mask over one valid frame, and a
   frame accepted from it that is not the original is counted: unlike line noise, a
-  coverage-guided fuzzer sees the CRC comparison and steers towards passing it, so it
-  builds CRC-16 collisions — the protocol's limit, reported, not a decoder fault.
+  coverage-guided fuzzer sees the CRC comparison and steers towards passing it (it built
+  CRC-16 collisions, 54 in 10^6 runs, before protocol 2 moved to a CRC-32).
 
-It exits 1 if anything crashed, or if line-noise damage or a damaged file was accepted,
+It exits 1 if anything crashed, or if any damaged frame or file was accepted,
 and prints one line per target with the counts and the rate.
 """
 
@@ -258,7 +258,7 @@ def fuzz_atheris(runs: int, seed: int) -> dict:
     return {
         "runs": runs if done else None,
         "crashes": 0 if done and child.returncode == 0 else 1,
-        "corrupt frames accepted (CRC-16 collisions it built)": len(found),
+        "corrupt frames accepted": len(found),
         "seconds": round(seconds, 1),
         "first problem": crash or (found[0] if found else None),
     }
@@ -296,7 +296,7 @@ def _atheris_child(runs: int, seed: int, accepted: Path) -> None:
         if bytes(damaged) == clean:
             return
         for payload in decode_stream(bytes(damaged)):
-            if payload != original:  # a CRC-16 collision: kept, counted by the parent
+            if payload != original:  # a CRC collision it built: kept, counted by the parent
                 with open(accepted, "a") as f:
                     f.write(f"{payload.hex()} {damaged.hex()}\n")
 
@@ -350,7 +350,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"atheris, board frames: {shown}", flush=True)
         if result["first problem"]:
             print(f"  first: {result['first problem']}")
-        failed |= bool(result["crashes"])  # a collision it built is the CRC-16's limit: counted
+        failed |= bool(result["crashes"] or result["corrupt frames accepted"])
     return 1 if failed else 0
 
 

@@ -35,4 +35,4 @@ def test_a_short_fuzz_finds_no_crash_and_accepts_nothing_corrupt(budget):
     assert "corrupt files accepted (journal sha256) 0" in files_line
     if runs:  # every coverage-guided run finished, and none raised outside FrameError
         line = next(line for line in lines if line.startswith("atheris, board frames:"))
-        assert f"runs {runs}, crashes 0," in line, done.stdout
+        assert f"runs {runs}, crashes 0, corrupt frames accepted 0," in line, done.stdout

@@ -275,6 +275,9 @@ class ArduinoBoard(ThreadedDevice[serial.Serial]):
             frame = wire.parse(wire.decode(chunk))
         except wire.CrcError:
             self.counters.crc_errors += 1
+            old = wire.protocol1_hello(chunk)
+            if old is not None:  # firmware from before the CRC-32: say so, not "damage"
+                self._on_hello(old, now_ns)
             return
         except wire.MalformedFrame:
             self.counters.malformed += 1

@@ -3,7 +3,7 @@
 The firmware's `frame.h` describes the same layout in C; change both together and bump
 `PROTOCOL_VERSION`. Every frame on the wire, in both directions, is
 
-    COBS(payload ‖ CRC-16/CCITT-FALSE of payload, little-endian) ‖ 0x00
+    COBS(payload ‖ CRC-32 of payload, little-endian) ‖ 0x00
 
 so a reader resynchronises at the next 0x00 after any damage. All fields little-endian.
 
@@ -28,11 +28,14 @@ heartbeat; HELLO_REQUEST 0x11 (answered with a HELLO).
 
 import binascii
 import struct
+import zlib
 from dataclasses import dataclass
 
 from rig.board.cobs import CobsError, cobs_decode, cobs_encode
 
-PROTOCOL_VERSION = 1
+# 2: the CRC went from 16 to 32 bits. A coverage-guided fuzzer built CRC-16 collisions (54
+# accepted damaged frames in 10^6 runs); a 32-bit check makes them 65,536 times rarer.
+PROTOCOL_VERSION = 2
 BAUD = 500_000
 
 SAMPLE, HELLO, STATUS = 0x01, 0x02, 0x03
@@ -43,7 +46,7 @@ LOADCELL_FORMAT = struct.Struct("<i")
 HELLO_FORMAT = struct.Struct("<BBHIBBBBIHBBB")
 STATUS_FORMAT = struct.Struct("<BBHI7HBB")
 COMMAND_FORMAT = struct.Struct("<BB")
-CRC_FORMAT = struct.Struct("<H")
+CRC_FORMAT = struct.Struct("<I")
 
 # flags of a sample frame
 FLAG_IMU_FAILED = (0x01, 0x02, 0x04)  # per IMU: its read failed, its counts are zeros
@@ -60,8 +63,8 @@ DEFAULT_SAFE_OUTPUTS = OUTPUT_MAGNET
 HOST_TIMEOUT_NS = 500_000_000  # the firmware's RIG_HOST_TIMEOUT_MS
 
 MAX_FRAME_BYTES = 64  # longer than any frame: a run without a delimiter is damage
-# t_us is read before the ≈1.6 ms cycle of three IMU reads; the 54-byte frame then needs
-# 1.08 ms on the wire at 500 kBd. The clock fit's lower envelope finds when frames leave
+# t_us is read before the ≈1.6 ms cycle of three IMU reads; the 56-byte frame then needs
+# 1.12 ms on the wire at 500 kBd. The clock fit's lower envelope finds when frames leave
 # the board, so this is subtracted to estimate capture time.
 CAPTURE_TO_WIRE_NS = 2_700_000
 
@@ -127,14 +130,17 @@ class Status:
 Frame = SampleFrame | Hello | Status
 
 
-def crc16(data: bytes) -> int:
-    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, not reflected)."""
-    return binascii.crc_hqx(data, 0xFFFF)
+def crc32(data: bytes) -> int:
+    """CRC-32 (ISO-HDLC: reflected poly 0x04C11DB7, init and final XOR 0xFFFFFFFF), zlib's.
+
+    Hamming distance 5 over every frame here: any four flipped bits are always caught.
+    """
+    return zlib.crc32(data)
 
 
 def encode(payload: bytes) -> bytes:
     """One frame as it goes on the wire: COBS(payload ‖ CRC) and the 0x00 delimiter."""
-    return cobs_encode(payload + CRC_FORMAT.pack(crc16(payload))) + b"\x00"
+    return cobs_encode(payload + CRC_FORMAT.pack(crc32(payload))) + b"\x00"
 
 
 def decode(chunk: bytes) -> bytes:
@@ -143,12 +149,34 @@ def decode(chunk: bytes) -> bytes:
         data = cobs_decode(chunk)
     except CobsError as e:
         raise FrameError(str(e)) from None
-    if len(data) < 3:
+    if len(data) <= CRC_FORMAT.size:
         raise FrameError(f"{len(data)} bytes is too short for a frame")
-    payload, (crc,) = data[:-2], CRC_FORMAT.unpack(data[-2:])
-    if crc16(payload) != crc:
-        raise CrcError(f"CRC {crc:#06x} does not match the payload's {crc16(payload):#06x}")
+    payload, (crc,) = data[: -CRC_FORMAT.size], CRC_FORMAT.unpack(data[-CRC_FORMAT.size :])
+    if crc32(payload) != crc:
+        raise CrcError(f"CRC {crc:#010x} does not match the payload's {crc32(payload):#010x}")
     return payload
+
+
+def protocol1_hello(chunk: bytes) -> Hello | None:
+    """The HELLO of a board still on protocol 1 (CRC-16/CCITT-FALSE frames), or None.
+
+    Such a board's frames all fail the CRC-32, so the driver would only see damage; its
+    HELLO, checked with the old CRC, lets it say which firmware to flash instead.
+    """
+    try:
+        data = cobs_decode(chunk)
+    except CobsError:
+        return None
+    payload, crc = data[:-2], data[-2:]
+    if len(payload) != HELLO_FORMAT.size or binascii.crc_hqx(payload, 0xFFFF) != int.from_bytes(
+        crc, "little"
+    ):
+        return None
+    try:
+        frame = parse(payload)
+    except FrameError:
+        return None
+    return frame if isinstance(frame, Hello) and frame.protocol == 1 else None
 
 
 def pack_sample(frame: SampleFrame) -> bytes:
@@ -187,8 +215,8 @@ def parse(payload: bytes) -> Frame:
     or a field lies outside what the firmware can send.
 
     The ranges are the frame format's own (10-bit ADC counts, a 24-bit bridge count, the
-    flag and feature bits that exist, zero reserved bytes): the CRC-16 lets one damaged
-    frame in 65,536 through, and these turn almost every one of those away.
+    flag and feature bits that exist, zero reserved bytes): a damaged frame the CRC-32
+    misses (one in 2^32) is almost always turned away by these.
     """
     if not payload:
         raise MalformedFrame("empty frame")

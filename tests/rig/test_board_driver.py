@@ -17,6 +17,7 @@ from rig.board import (
     BoardNoHello,
     BoardNotFound,
     BoardOutput,
+    BoardProtocolMismatch,
     BoardReaderCrashed,
     BoardReset,
     BoardStalled,
@@ -292,3 +293,36 @@ def test_the_real_board_says_hello_and_streams():
         assert wait_until(lambda: len(samples) >= 150, 5)
         board.check()
         assert board.hello.protocol == wire.PROTOCOL_VERSION
+
+
+def test_a_board_on_the_crc16_firmware_is_told_to_flash_instead_of_reported_as_damage():
+    """Protocol 1 framed with a CRC-16; every such frame fails the CRC-32 of protocol 2."""
+    import binascii
+    import pty
+    import struct
+    import tty
+
+    hello = wire.HELLO_FORMAT.pack(wire.HELLO, 0, 0, 0, 1, 1, 0, 0, 0, 15000, 0, 0b111, 2)
+    old_frame = wire.cobs_encode(hello + struct.pack("<H", binascii.crc_hqx(hello, 0xFFFF)))
+    master, slave = pty.openpty()
+    tty.setraw(slave)
+    stop = threading.Event()
+
+    def old_board() -> None:  # HELLO every 10 ms, as a board that keeps resetting would
+        while not stop.is_set():
+            os.write(master, old_frame + b"\x00")
+            stop.wait(0.01)
+
+    writer = threading.Thread(target=old_board, daemon=True)
+    writer.start()
+    board = ArduinoBoard(os.ttyname(slave), clock=MonotonicClock(), hello_timeout_s=5.0)
+    try:
+        with pytest.raises(BoardProtocolMismatch, match="protocol 1, this driver 2") as caught:
+            board.connect()
+        assert "flash the firmware" in str(caught.value)
+    finally:
+        stop.set()
+        writer.join()
+        board.close()
+        os.close(master)
+        os.close(slave)

@@ -2,9 +2,9 @@
 
 What the decoder promises: any bytes at all raise nothing but `FrameError` (or give
 frames); a frame sent intact comes out as it went in, however the stream is cut into
-reads; and damage the CRC-16 is proven to catch (up to three flipped bits in a frame's
-payload and CRC) is always refused. `bench/fuzz_parsers.py` runs the same at 10^6 inputs
-and under atheris.
+reads; and damage the CRC-32 is proven to catch (up to four flipped bits in a frame's
+payload and CRC: its Hamming distance is 5 at these lengths) is always refused.
+`bench/fuzz_parsers.py` runs the same at 10^6 inputs and under atheris.
 """
 
 import contextlib
@@ -82,11 +82,11 @@ def test_any_bytes_raise_nothing_but_frame_errors(data, cuts):
         wire.parse(wire.decode(data.replace(b"\x00", b"\x01") or b"\x01"))
 
 
-@given(frames, st.lists(st.integers(0, 10_000), min_size=1, max_size=3, unique=True))
+@given(frames, st.lists(st.integers(0, 10_000), min_size=1, max_size=4, unique=True))
 @settings(max_examples=300, deadline=None)
-def test_up_to_three_flipped_bits_are_always_refused(frame, bits):
+def test_up_to_four_flipped_bits_are_always_refused(frame, bits):
     payload = _payload(frame)
-    data = bytearray(payload + wire.CRC_FORMAT.pack(wire.crc16(payload)))
+    data = bytearray(payload + wire.CRC_FORMAT.pack(wire.crc32(payload)))
     flips = {b % (8 * len(data)) for b in bits}
     for bit in flips:
         data[bit // 8] ^= 1 << (bit % 8)

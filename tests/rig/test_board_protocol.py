@@ -14,7 +14,7 @@ from rig.sim.wire.usb_link import synthetic_pairs
 
 
 def test_crc_is_ccitt_false_with_the_standard_check_value():
-    assert wire.crc16(b"123456789") == 0x29B1
+    assert wire.crc32(b"123456789") == 0xCBF43926  # the CRC-32/ISO-HDLC check value
 
 
 @pytest.mark.parametrize("length", [0, 1, 2, 53, 253, 254, 255, 256, 508, 600])
@@ -61,7 +61,7 @@ def test_a_frame_the_firmware_cannot_send_is_refused_though_its_crc_matches():
 def test_a_sample_frame_is_54_bytes_on_the_wire_and_round_trips(loadcell):
     frame = _sample(loadcell)
     data = wire.encode(wire.pack_sample(frame))
-    assert len(data) == (54 if loadcell is None else 58)
+    assert len(data) == (56 if loadcell is None else 60)
     assert data[-1] == 0 and 0 not in data[:-1]
     assert wire.parse(wire.decode(data[:-1])) == frame
 

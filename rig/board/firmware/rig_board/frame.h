@@ -1,7 +1,7 @@
 // The wire format: the C twin of src/rig/board/protocol.py. Change both together and
 // bump RIG_PROTOCOL_VERSION.
 //
-// Every frame, both directions: COBS(payload ++ CRC-16/CCITT-FALSE(payload), LE) ++ 0x00.
+// Every frame, both directions: COBS(payload ++ CRC-32(payload), LE) ++ 0x00.
 // All fields little-endian (the AVR's own order), structs packed.
 //
 //   SAMPLE  0x01  "<BBHI18h3H" (+ "i")  50 bytes (+ 4 with a load cell)
@@ -11,7 +11,7 @@
 #pragma once
 #include <stdint.h>
 
-#define RIG_PROTOCOL_VERSION 1
+#define RIG_PROTOCOL_VERSION 2  // 2: CRC-32 instead of CRC-16
 
 #define FRAME_SAMPLE 0x01
 #define FRAME_HELLO 0x02
@@ -81,3 +81,4 @@ static_assert(sizeof(StatusFrame) == 24, "STATUS layout");
 static_assert(sizeof(CommandFrame) == 2, "command layout");
 
 #define FRAME_MAX_PAYLOAD 56
+#define FRAME_CRC_BYTES 4  // the CRC-32, little-endian, after the payload

@@ -11,8 +11,8 @@
 // samples carry FLAG_HOST_SILENT until the host speaks again.
 
 #include <Wire.h>
+#include <avr/pgmspace.h>
 #include <util/atomic.h>
-#include <util/crc16.h>
 
 #include "cobs.h"
 #include "config.h"
@@ -39,17 +39,32 @@ static uint8_t g_rx[16];
 static uint8_t g_rx_len;
 static bool g_rx_overflow;
 
+// CRC-32 (ISO-HDLC, zlib's crc32 on the host): reflected 0x04C11DB7, init and final XOR
+// 0xFFFFFFFF. Four bits at a time from a 16-entry table in flash: about 0.15 ms for a
+// 50-byte sample at 16 MHz, where a bitwise loop costs four times that and a 256-entry
+// table 1 KB of the Mega's 8 KB of RAM if not kept in flash.
+static const uint32_t CRC32_NIBBLE[16] PROGMEM = {
+    0x00000000UL, 0x1DB71064UL, 0x3B6E20C8UL, 0x26D930ACUL, 0x76DC4190UL, 0x6B6B51F4UL,
+    0x4DB26158UL, 0x5005713CUL, 0xEDB88320UL, 0xF00F9344UL, 0xD6D6A3E8UL, 0xCB61B38CUL,
+    0x9B64C2B0UL, 0x86D3D2D4UL, 0xA00AE278UL, 0xBDBDF21CUL};
+
+static uint32_t crc32(const uint8_t *data, uint8_t len) {
+  uint32_t crc = 0xFFFFFFFFUL;
+  for (uint8_t i = 0; i < len; i++) {
+    crc ^= data[i];
+    crc = (crc >> 4) ^ pgm_read_dword(&CRC32_NIBBLE[crc & 0x0F]);
+    crc = (crc >> 4) ^ pgm_read_dword(&CRC32_NIBBLE[crc & 0x0F]);
+  }
+  return crc ^ 0xFFFFFFFFUL;
+}
+
 static void send_frame(const void *payload, uint8_t len) {
-  uint8_t raw[FRAME_MAX_PAYLOAD + 2];
-  uint8_t encoded[FRAME_MAX_PAYLOAD + 4];
+  uint8_t raw[FRAME_MAX_PAYLOAD + FRAME_CRC_BYTES];
+  uint8_t encoded[FRAME_MAX_PAYLOAD + FRAME_CRC_BYTES + 2];
   memcpy(raw, payload, len);
-  // CRC-16/CCITT-FALSE: _crc_xmodem_update is the unreflected 0x1021, seeded 0xFFFF
-  // (not _crc_ccitt_update, which is the reflected variant)
-  uint16_t crc = 0xFFFF;
-  for (uint8_t i = 0; i < len; i++) crc = _crc_xmodem_update(crc, raw[i]);
-  raw[len] = (uint8_t)(crc & 0xFF);
-  raw[len + 1] = (uint8_t)(crc >> 8);
-  uint8_t n = cobs_encode(raw, len + 2, encoded);
+  uint32_t crc = crc32(raw, len);
+  for (uint8_t k = 0; k < FRAME_CRC_BYTES; k++) raw[len + k] = (uint8_t)(crc >> (8 * k));
+  uint8_t n = cobs_encode(raw, len + FRAME_CRC_BYTES, encoded);
   encoded[n++] = 0x00;
   Serial.write(encoded, n);
 }
@@ -100,15 +115,17 @@ static void apply_outputs(uint8_t bits) {
 }
 
 static void handle_command(const uint8_t *chunk, uint8_t len) {
-  uint8_t data[sizeof(CommandFrame) + 2];
+  uint8_t data[sizeof(CommandFrame) + FRAME_CRC_BYTES];
   int16_t n = cobs_decode(chunk, len, data, sizeof data);
   if (n != (int16_t)sizeof data) {
     g_status.bad_commands++;
     return;
   }
-  uint16_t crc = 0xFFFF;
-  for (uint8_t i = 0; i < sizeof(CommandFrame); i++) crc = _crc_xmodem_update(crc, data[i]);
-  if (crc != (uint16_t)(data[2] | ((uint16_t)data[3] << 8))) {
+  uint32_t sent = 0;
+  for (uint8_t k = 0; k < FRAME_CRC_BYTES; k++) {
+    sent |= (uint32_t)data[sizeof(CommandFrame) + k] << (8 * k);
+  }
+  if (crc32(data, sizeof(CommandFrame)) != sent) {
     g_status.bad_commands++;
     return;
   }
