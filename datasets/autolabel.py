@@ -49,6 +49,7 @@ import json
 import tomllib
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -117,7 +118,9 @@ class AutoLabelConfig:
                 f"unknown labeller setting(s) in {where}: {', '.join(unknown)}; "
                 f"known: {', '.join(known)}"
             )
-        cast = {k: (int(v) if known[k] in (int, "int") else float(v)) for k, v in values.items()}
+        cast: dict[str, Any] = {
+            k: (int(v) if known[k] in (int, "int") else float(v)) for k, v in values.items()
+        }
         return replace(self, **cast)
 
 
@@ -304,7 +307,7 @@ def _slips(t, force, ir, tactile, span_start, end_ns, cfg) -> list[tuple[int, in
             merged[-1][1] = b
         else:
             merged.append([a, b])
-    out = []
+    out: list[tuple[int, int]] = []
     min_len = cfg.min_slip_s * rate
     for a, b in merged:
         if b - a < min_len:

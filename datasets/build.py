@@ -13,9 +13,11 @@ import json
 import multiprocessing
 import os
 from collections import Counter
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 import pyarrow as pa
@@ -24,7 +26,7 @@ import pyarrow.parquet as pq
 from datasets.camera_features import CameraConfig, apply_pca, fit_pca
 from datasets.errors import BadInputError, DatasetError
 from datasets.extract import Column, TrialTable, extract
-from datasets.labels import CLASS_RULE
+from datasets.labels import CLASS_RULE, TrialLabels
 from datasets.sources import QAConfig, TrialSource, discover
 from datasets.splits import SESSION_ONLY_SPLITS, SPLITS, by_trial, check_fractions
 from rig.errors import OutputExistsError
@@ -42,13 +44,14 @@ class BuildConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     qa: QAConfig = field(default_factory=QAConfig)
     seed: int = 0
-    fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)
+    # train, val, test; check_fractions refuses any other number of them
+    fractions: tuple[float, ...] = (0.7, 0.15, 0.15)
     not_features: tuple[str, ...] = ("loadcell_counts",)
-    compression: str = "zstd"
+    compression: Literal["zstd", "snappy", "gzip", "brotli", "lz4", "none"] = "zstd"
     workers: int = 2
 
     def as_dict(self, split_mode: str) -> dict:
-        d = {
+        d: dict[str, Any] = {
             "split": {"mode": split_mode},
             "camera": self.camera.as_dict(),
             "qa": self.qa.as_dict(),
@@ -63,7 +66,7 @@ class BuildConfig:
 
 def build_dataset(
     out: Path,
-    sessions: list[Path] = (),
+    sessions: Sequence[Path] = (),
     by_session: dict[str, list[Path]] | None = None,
     config: BuildConfig | None = None,
     skip_bad: bool = False,
@@ -107,7 +110,7 @@ def build_dataset(
     sources, excluded, found = _sources(session_split)
     if mode == "by_trial":
         split_of = by_trial(
-            {s.trial_id: s.labels.outcome for s in sources}, cfg.seed, cfg.fractions
+            {s.trial_id: _labels(s).outcome for s in sources}, cfg.seed, cfg.fractions
         )
     else:
         split_of = {s.trial_id: session_split[s.session_dir.resolve()] for s in sources}
@@ -186,7 +189,10 @@ def _check_out(out: Path, overwrite: bool) -> None:
 
 
 def _sources(session_split) -> tuple[list[TrialSource], list[dict], list[str]]:
-    sources, excluded, seen, lines = [], [], {}, []
+    sources: list[TrialSource] = []
+    excluded: list[dict] = []
+    seen: dict[str, Path] = {}
+    lines: list[str] = []
     for path in session_split:
         found = discover(path)
         for s in found:
@@ -358,8 +364,15 @@ def _minmax(train: pa.Table, names: list[str]) -> dict:
     }
 
 
+def _labels(s: TrialSource) -> TrialLabels:
+    """The labels of a usable source (discover gives every source without them a problem)."""
+    if s.labels is None:
+        raise DatasetError(f"{s.trial_id} has no labels: label it first (rig label)")
+    return s.labels
+
+
 def _source_entry(s: TrialSource, split: str, table: TrialTable) -> dict:
-    lab = s.labels
+    lab = _labels(s)
     return {
         "trial_id": s.trial_id,
         "session": s.session_name,

@@ -174,7 +174,8 @@ def fruit_mask(img: np.ndarray, config: CameraConfig) -> np.ndarray:
     hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
     mask = np.zeros(img.shape[:2], dtype=np.uint8)
     for lo, hi in config.hue_ranges:
-        mask |= cv2.inRange(hsv, (lo, config.min_saturation, config.min_value), (hi, 255, 255))
+        inside = cv2.inRange(hsv, (lo, config.min_saturation, config.min_value), (hi, 255, 255))
+        cv2.bitwise_or(mask, inside, dst=mask)
     if config.largest_blob and mask.any():
         n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
         if n > 2:

@@ -119,6 +119,8 @@ def extract(
     source: TrialSource, camera: CameraConfig, qa: QAConfig, not_features: tuple[str, ...]
 ) -> TrialTable | str:
     """The trial's table, or one line saying why it cannot be used."""
+    if source.path is None:  # discover gives such a source a problem, so it is not here
+        return "has no trial file"
     path = Path(source.path)
     try:
         sha = file_sha256(path)
@@ -141,7 +143,8 @@ def _table(source, trial: TrialData, sha, camera, not_features) -> TrialTable:
     board = np.empty((len(t), len(columns)), dtype=np.float32)
     for j, col in enumerate(columns):
         values = trial.board[col.field]
-        board[:, j] = values[(slice(None), *col.index)] if col.index else values
+        key: tuple[slice | int, ...] = (slice(None), *col.index)
+        board[:, j] = values[key] if col.index else values
     frames = _frame_cache(camera).trial(trial.jpegs)
     idx, early = hold_index(trial.camera_t, t)
     row = frames.frame_row[idx]

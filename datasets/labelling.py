@@ -53,7 +53,7 @@ def label_session(
     hashes = journal_hashes(open_session(session_dir))
     for n, path in trial_files(session_dir, trials):
         check = _check_file(path, hashes.get(path.name))
-        if not check.intact:
+        if not check.intact or check.sha256 is None:  # an intact file's check has its hash
             results.append(LabelResult(n, "corrupt", message=corrupt_message(check)))
             continue
         trial = read_trial(path, truth=score)

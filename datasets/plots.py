@@ -109,7 +109,7 @@ def _pixels(trial: TrialData, camera: CameraConfig):
 
 
 def _truth_codes(trial: TrialData) -> np.ndarray:
-    states = hold(trial.truth_t, trial.truth_state, trial.board_t)
+    states = hold(*trial.truth_states(), trial.board_t)
     return np.array([CLASS_CODES[s] for s in states])
 
 

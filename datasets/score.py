@@ -11,6 +11,7 @@
 """
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -40,9 +41,9 @@ class TrialScore:
 def truth_events(trial: TrialData) -> dict:
     """Separation, failure and slip runs of the truth, on the board timeline."""
     t = trial.board_t
-    states = hold(trial.truth_t, trial.truth_state, t)
+    states = hold(*trial.truth_states(), t)
     codes = np.array([CLASS_CODES[s] for s in states], dtype=np.int8)
-    out = {"codes": codes, "separation_ns": None, "failure_ns": None, "slips": []}
+    out: dict[str, Any] = {"codes": codes, "separation_ns": None, "failure_ns": None, "slips": []}
     for name, key in (("successful_pick", "separation_ns"), ("failed_grasp", "failure_ns")):
         hit = np.flatnonzero(codes == CLASS_CODES[name])
         if len(hit):

@@ -53,6 +53,12 @@ class TrialData:
     truth_displacement_mm: np.ndarray | None = None
     channel_metadata: dict[str, dict[str, str]] = field(default_factory=dict)
 
+    def truth_states(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times, grasp states) of the simulated truth; a DatasetError where there is none."""
+        if self.truth_t is None or self.truth_state is None:
+            raise DatasetError(f"{self.path} has no simulated truth (/sim/truth)")
+        return self.truth_t, self.truth_state
+
     @property
     def trial_index(self) -> int:
         return int(self.metadata.get("trial", {}).get("trial", "0") or 0)
@@ -77,23 +83,29 @@ def read_trial(path: Path, topics=DEFAULT_TOPICS, truth: bool = False) -> TrialD
     """Decode the topics of one trial file; `truth` adds `/sim/truth` where present."""
     trial = open_trial(path)
     wanted = list(topics) + ([TRUTH] if truth and TRUTH in trial.topics else [])
-    board_msgs, lc, events, cam_t, jpegs, truth_rows = [], [], [], [], [], []
+    board_msgs: list[tuple[int, dict]] = []
+    lc: list[tuple[int, float]] = []
+    events: list[TrialEvent] = []
+    cam_t: list[int] = []
+    jpegs: list[bytes] = []
+    truth_rows: list[tuple[int, str, float]] = []
     for m in trial.messages(*wanted):
-        topic = m.topic
-        if topic == BOARD:
-            board_msgs.append((m.log_time_ns, m.data))
-        elif topic == LOADCELL:
-            lc.append((m.log_time_ns, m.data["force_n"]))
-        elif topic == CAMERA:
+        topic, d = m.topic, m.data
+        if topic == CAMERA and isinstance(d, bytes):
             cam_t.append(m.log_time_ns)
-            jpegs.append(m.data)
+            jpegs.append(d)
+            continue
+        if not isinstance(d, dict):  # the reader decodes JSON topics to dicts, frames to bytes
+            raise DatasetError(f"{path}: a {topic} message is not what the topic carries")
+        if topic == BOARD:
+            board_msgs.append((m.log_time_ns, d))
+        elif topic == LOADCELL:
+            lc.append((m.log_time_ns, d["force_n"]))
         elif topic == EVENTS:
-            d = m.data
             events.append(
                 TrialEvent(m.log_time_ns, d["kind"], d.get("source", ""), d.get("detail", {}))
             )
         elif topic == TRUTH:
-            d = m.data
             truth_rows.append((m.log_time_ns, d["state"], d["displacement_mm"]))
     features = _declared(trial.channel_metadata(BOARD))
     board_t = np.array([t for t, _ in board_msgs], dtype=np.int64)

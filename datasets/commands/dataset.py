@@ -3,6 +3,7 @@
 import argparse
 import time
 from pathlib import Path
+from typing import Any
 
 from rich.console import Console
 
@@ -147,9 +148,10 @@ def build_config(args):
             )
         split = data.get("split", {})
         try:
-            qa = QAConfig(
-                **{k: tuple(v) if isinstance(v, list) else v for k, v in data.get("qa", {}).items()}
-            )
+            settings: dict[str, Any] = {
+                k: tuple(v) if isinstance(v, list) else v for k, v in data.get("qa", {}).items()
+            }
+            qa = QAConfig(**settings)
         except TypeError as e:
             raise ConfigError(f"{args.config} [qa]: {e}") from None
         try:
