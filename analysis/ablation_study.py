@@ -6,6 +6,7 @@ and the table gives the mean F1 over folds.
 """
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -90,9 +91,9 @@ def _has(data: Data, s: SensorSet) -> bool:
 
 
 def _mean(scored: list[dict], classes: list[str]) -> dict:
-    out = {"per_class": {}}
+    out: dict[str, Any] = {"per_class": {}}
     for c in classes:
-        entry = {}
+        entry: dict[str, float | None] = {}
         for key in ("precision", "recall", "f1"):
             # folds where the class is absent have no score: the mean is over the others
             values = np.array(

@@ -6,6 +6,7 @@ each; the predictions are kept for the figures.
 """
 
 import time
+from typing import Any
 
 from analysis.data import PLANT, Data
 from analysis.events import EventConfig
@@ -40,8 +41,8 @@ def combos(
     with scratch() as folder:
         inputs = prepare(data, configs, splits, folder)
         runs = run_tasks(tasks, lambda task: inputs, jobs, events, log, scheduler)
-    results = {c.key: {} for c in combinations}
-    predictions = {c.key: {} for c in combinations}
+    results: dict[str, dict[str, Any]] = {c.key: {} for c in combinations}
+    predictions: dict[str, dict[str, Any]] = {c.key: {} for c in combinations}
     for r in runs:
         results[r["sensors"]][r["kind"]] = {
             "fit_seconds": r["fit_seconds"],

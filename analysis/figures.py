@@ -6,6 +6,7 @@ Object-oriented matplotlib (`Figure` + the Agg canvas): no pyplot state, safe in
 from pathlib import Path
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -41,8 +42,8 @@ def confusion_png(
     for ax in axes[len(cms) :]:
         ax.set_axis_off()
     labels = [NAMES.get(c, c) for c in classes]
-    for ax, (title, cm) in zip(axes, cms, strict=False):
-        cm = np.asarray(cm, dtype=float)
+    for ax, (title, counts) in zip(axes, cms, strict=False):
+        cm = np.asarray(counts, dtype=float)
         rows = cm.sum(axis=1, keepdims=True)
         frac = np.divide(cm, rows, out=np.zeros_like(cm), where=rows > 0)
         ax.imshow(frac, vmin=0, vmax=1, cmap="Blues")
@@ -96,7 +97,7 @@ def timeline_png(panels: list[dict], classes: list[str], path: Path, title: str 
         ax.tick_params(axis="y", length=0)
         ax.set_title(p.get("title", ""), fontsize=9, loc="left")
     axes[-1].set_xlabel("time since the trial's start (s)")
-    handles = [
+    handles: list[Artist] = [
         Patch(color="0.3", label="upper bar: predicted"),
         Patch(color="0.3", alpha=0.4, label="lower bar: labelled"),
     ]

@@ -1,5 +1,7 @@
 """The paper's random forest: |FFT| of the IMU over causal 25-sample windows, the rest as is."""
 
+from typing import Any, cast
+
 import numpy as np
 from sklearn.ensemble import RandomForestClassifier
 
@@ -30,7 +32,8 @@ def make_forest(config: ForestConfig, jobs: int = 1) -> RandomForestClassifier:
     return RandomForestClassifier(
         n_estimators=config.n_estimators,
         criterion=config.criterion,
-        max_features=config.max_features,
+        # scikit-learn takes None (every feature) too; its stubs leave None out
+        max_features=cast(Any, config.max_features),
         max_samples=config.max_samples,
         class_weight=config.class_weight,
         random_state=config.seed,
@@ -47,7 +50,7 @@ def predict_forest(
     jobs: int = 1,
 ) -> np.ndarray:
     """Class code of every row (unfiltered)."""
-    forest.n_jobs = jobs
+    forest.set_params(n_jobs=jobs)
     out = np.empty(len(groups), dtype=np.int64)
     for a, b in trial_batches(groups, PREDICT_CHUNK):
         X = fft_features(periodic[a:b], other[a:b], groups[a:b], window)

@@ -50,7 +50,8 @@ def _device(torch, name: str):
 
 def build_net(n_inputs: int, n_classes: int, config: LSTMConfig):
     """The network: `layers` LSTM layers of `hidden` units, a linear head on the last step."""
-    torch = torch_module()
+    torch_module()  # a one-line error where PyTorch is missing
+    import torch
 
     class GraspLSTM(torch.nn.Module):
         def __init__(self) -> None:

@@ -13,7 +13,11 @@ def classification(y_true: np.ndarray, y_pred: np.ndarray, classes: list[str]) -
     classes present. `support` says how many labelled samples each class had.
     """
     labels = list(range(len(classes)))
-    p, r, f, s = precision_recall_fscore_support(y_true, y_pred, labels=labels, zero_division=0)
+    # per-class arrays (average=None); the stubs type each as float | array, or None
+    p, r, f, s = (
+        np.asarray(v)
+        for v in precision_recall_fscore_support(y_true, y_pred, labels=labels, zero_division=0)
+    )
     cm = confusion_matrix(y_true, y_pred, labels=labels)
     predicted = cm.sum(axis=0)
     per_class = {}

@@ -1,14 +1,20 @@
 """A trained grasp-state model: its sensors, inputs, normalisation, settings and estimator."""
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+from sklearn.ensemble import RandomForestClassifier
 
+from analysis.errors import AnalysisError
 from analysis.filters import majority
 from analysis.forest import ForestConfig, predict_forest
 from analysis.lstm import LSTMConfig, predict_lstm
 from analysis.scaling import MinMax
 from analysis.sensors import SensorSet
+
+if TYPE_CHECKING:
+    from analysis.train import Evaluation
 
 KINDS = ("rf", "lstm")
 
@@ -31,7 +37,7 @@ class GraspModel:
     classes: list[str]
     estimator: object
     meta: dict = field(default_factory=dict)
-    validation: object = field(default=None, repr=False, compare=False)
+    validation: "Evaluation | None" = field(default=None, repr=False, compare=False)
 
     @property
     def inputs(self) -> list[str]:
@@ -50,12 +56,16 @@ class GraspModel:
         The model's own majority filter applies unless `filter_window` overrides it.
         """
         Xn = self.scaler.apply(X)
-        if self.kind == "rf":
+        cfg, estimator = self.config, self.estimator
+        if isinstance(cfg, ForestConfig) and isinstance(estimator, RandomForestClassifier):
             p = len(self.periodic)
-            raw = predict_forest(
-                self.estimator, Xn[:, :p], Xn[:, p:], groups, self.config.window, jobs
+            raw = predict_forest(estimator, Xn[:, :p], Xn[:, p:], groups, cfg.window, jobs)
+        elif isinstance(cfg, LSTMConfig) and isinstance(estimator, dict):
+            raw = predict_lstm(estimator, Xn, groups, len(self.classes), cfg, device)
+        else:  # train and load make only the two pairs above
+            raise AnalysisError(
+                f"a {self.kind!r} model with a {type(cfg).__name__} and a "
+                f"{type(estimator).__name__} cannot predict"
             )
-        else:
-            raw = predict_lstm(self.estimator, Xn, groups, len(self.classes), self.config, device)
         window = self.config.filter if filter_window is None else filter_window
         return majority(raw, groups, len(self.classes), window)

@@ -83,7 +83,7 @@ def run_tasks(
 
 def timing(start: float, jobs: int, scheduler: str | None) -> dict:
     """A sweep's `timing` record: wall seconds since `start`, and where it ran."""
-    out = {"seconds": round(time.perf_counter() - start, 2), "jobs": jobs}
+    out: dict[str, float | str] = {"seconds": round(time.perf_counter() - start, 2), "jobs": jobs}
     if scheduler:
         out["scheduler"] = scheduler
     return out

@@ -70,6 +70,7 @@ def load(folder: Path) -> GraspModel:
     path = folder / meta["estimator"]["file"]
     if not path.exists() or _sha(path) != meta["estimator"]["sha256"]:
         raise AnalysisError(f"{path} is missing or does not match its sha256 in {META}")
+    config: ForestConfig | LSTMConfig
     if kind == "rf":
         import skops.io as sio
 

@@ -7,6 +7,7 @@ so the same seed gives the same report above that line.
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,6 +16,9 @@ from analysis.combinations import BEST
 from analysis.events import EVENT_LABELS
 from analysis.sensors import BASELINE
 from analysis.settings import TIMELINE_TRIALS
+
+if TYPE_CHECKING:
+    from analysis.train import Evaluation
 from analysis.tables import (
     ABLATION_LABELS,
     MODEL_NAMES,
@@ -83,7 +87,7 @@ def trial_panel(ev, i: int, title: str) -> dict:
 
 
 def timelines(
-    folder: Path, named: list[tuple[str, object]], classes, n: int, prefix: str
+    folder: Path, named: "list[tuple[str, Evaluation]]", classes, n: int, prefix: str
 ) -> list[str]:
     """One PNG per chosen trial, one panel per (name, evaluation); returns the file names."""
     out = []

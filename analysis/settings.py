@@ -5,6 +5,7 @@ options cost nothing; `analysis.forest` and `analysis.lstm` use them.
 """
 
 from dataclasses import asdict, dataclass
+from typing import Literal
 
 from analysis.errors import AnalysisError
 
@@ -26,13 +27,14 @@ class ForestConfig:
     """
 
     n_estimators: int = 100
-    criterion: str = "gini"
-    max_features: str | float | None = "sqrt"
+    # the values scikit-learn takes (it checks them when the forest is fitted)
+    criterion: Literal["gini", "entropy", "log_loss"] = "gini"
+    max_features: Literal["sqrt", "log2"] | float | None = "sqrt"
     max_samples: float | None = 0.5
     stride: int = 5
     window: int = 25
     filter: int = 0
-    class_weight: str | None = None
+    class_weight: Literal["balanced", "balanced_subsample"] | None = None
     seed: int = 0
 
     def __post_init__(self) -> None:

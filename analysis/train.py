@@ -53,7 +53,7 @@ def fit(
     Xn = scaler.apply(data.take("train", inputs))
     start = time.perf_counter()
     history = None
-    if kind == "rf":
+    if isinstance(cfg, ForestConfig):  # the same as kind == "rf", checked above
         p = len(periodic)
         estimator = fit_forest(Xn[:, :p], Xn[:, p:], train.y, train.groups, cfg, jobs)
         model_features = fft_names(periodic, other, cfg.window)
@@ -68,7 +68,7 @@ def fit(
         )
         model_features = inputs
     fit_s = time.perf_counter() - start
-    if kind == "rf":
+    if isinstance(cfg, ForestConfig):
         rows = len(strided_rows(train.groups, cfg.stride))
     else:
         rows = -(-len(train) // cfg.subsample)  # per epoch
@@ -160,7 +160,7 @@ def _dataset_identity(data: Data, inputs: list[str]) -> dict:
 
 
 def versions(kind: str) -> dict:
-    out = {"python": platform.python_version()}
+    out: dict[str, str | None] = {"python": platform.python_version()}
     packages = ["rig-suite", "numpy", "scikit-learn", "skops"]
     if kind == "lstm":
         packages.append("torch")
