@@ -157,7 +157,7 @@ class OperatorConsole(App):
         self._dropped: dict[str, int] = {}
         self._pause_wanted = False
         self._quitting = False
-        self._detach = None
+        self._detach_traces = None
         self._prompt_text = None
         self._leaving = False
         self._worker = threading.Thread(target=self._work, name="trial runner", daemon=True)
@@ -198,7 +198,7 @@ class OperatorConsole(App):
         self._labels = {n: self.query_one(f"#label-{n}", Static) for n in TRACES}
         self._panels = {n: self.query_one(f"#{n}", Static) for n in ("trial", "streams", "session")}
         self._prompt_box = self.query_one("#prompt", Static)
-        self._detach = self.traces.attach(self.rig.streams)
+        self._detach_traces = self.traces.attach(self.rig.streams)
         self.set_interval(1 / REDRAW_HZ, self._redraw)
         self._fit(self.size)
         self._worker.start()
@@ -212,9 +212,9 @@ class OperatorConsole(App):
         if self._worker.is_alive():  # closed before the run ended: never leave it running
             self.runner.request_stop(reason)
             self._worker.join(timeout=timeout_s)
-        if self._detach is not None:
-            self._detach()
-            self._detach = None
+        if self._detach_traces is not None:
+            self._detach_traces()
+            self._detach_traces = None
 
     def _work(self) -> None:
         try:

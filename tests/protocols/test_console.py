@@ -339,3 +339,16 @@ def test_at_80_by_24_every_trace_and_label_is_on_screen(tmp_path):
         assert seen[f"label-{name}"], name
     for key, (_label, short) in OperatorConsole.BUTTONS.items():
         assert seen[key] and seen[f"{key} label"] == short, key
+
+
+def test_the_console_keeps_every_method_of_textuals_app(tmp_path):
+    """The console's own state must not shadow Textual's App: it calls those methods itself."""
+    from textual.app import App
+
+    prepared = quick_run(tmp_path, "pick", n=1, seed=8)
+    try:
+        app = OperatorConsole(prepared.runner)
+        shadowed = [name for name in vars(app) if callable(getattr(App, name, None))]
+    finally:
+        prepared.close()
+    assert shadowed == []
