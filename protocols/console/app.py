@@ -16,7 +16,9 @@ from textual import events
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
+from textual.notifications import SeverityLevel
 from textual.widgets import Button, Header, Input, Static
+from textual.widgets.button import ButtonVariant
 
 from protocols.console import panels
 from protocols.console.live import TRACES, LiveTraces
@@ -158,7 +160,7 @@ class OperatorConsole(App):
         self._pause_wanted = False
         self._quitting = False
         self._detach_traces = None
-        self._prompt_text = None
+        self._prompt_text: str | None = None
         self._leaving = False
         self._worker = threading.Thread(target=self._work, name="trial runner", daemon=True)
 
@@ -177,7 +179,7 @@ class OperatorConsole(App):
                     yield TracePlot(COLOURS[name], id=f"plot-{name}")
         yield Static(id="prompt")
         with Horizontal(id="buttons"):
-            variants = {"release": "error", "stop": "warning"}
+            variants: dict[str, ButtonVariant] = {"release": "error", "stop": "warning"}
             for key, (label, _short) in self.BUTTONS.items():
                 yield _Button(label, id=key, variant=variants.get(key, "default"))
         yield NoteBar(
@@ -335,7 +337,7 @@ class OperatorConsole(App):
             case "trial_aborted":
                 self._say(f"trial {u.trial} aborted: {detail['reason']}", "error")
 
-    def _say(self, text: str, severity: str = "information") -> None:
+    def _say(self, text: str, severity: SeverityLevel = "information") -> None:
         self.message = text
         if severity != "information":  # a toast costs a layout pass: only for what matters
             self.notify(text, severity=severity, timeout=4, markup=False)
@@ -449,11 +451,14 @@ class OperatorConsole(App):
             "mark": self.action_mark,
             "tomato": self.action_tomato,
         }
-        actions[event.button.id]()
+        if event.button.id is not None:  # every button of ours has an id
+            actions[event.button.id]()
 
     def on_input_submitted(self, event: Input.Submitted) -> None:
         value = event.value.strip()
         bar = event.input.parent
+        if not isinstance(bar, NoteBar):  # the console's only inputs sit in its note bars
+            return
         if bar.id == "markbar" and value:
             self.runner.mark(NOTES.get(value, value))
         elif bar.id == "tomatobar" and value:
