@@ -18,6 +18,7 @@ on a real image:
 import math
 import threading
 from dataclasses import dataclass
+from typing import Any, cast
 
 import cv2
 import numpy as np
@@ -50,7 +51,7 @@ def _bgr_to_yuv(bgr) -> tuple[float, float, float]:
 
 
 def _hsv_to_bgr(h: float, s: float, v: float) -> tuple[float, float, float]:
-    px = np.uint8([[[int(h) % 180, int(min(255, s)), int(min(255, v))]]])
+    px = np.array([[[int(h) % 180, int(min(255, s)), int(min(255, v))]]], dtype=np.uint8)
     b, g, r = cv2.cvtColor(px, cv2.COLOR_HSV2BGR)[0, 0]
     return float(b), float(g), float(r)
 
@@ -85,7 +86,7 @@ class SceneRenderer:
     def _background(self, rng: np.random.Generator, parts) -> np.ndarray:
         w, h = self.w, self.h
         column = np.linspace(85, 35, h, dtype=np.float32)[:, None]
-        img = np.repeat(column, w, axis=1)
+        img: np.ndarray = np.repeat(column, w, axis=1)
         img = np.stack([img * 1.05, img, img * 0.92], axis=2)
         # the stand and the session's clutter: boxes and blobs, some red-brown
         cv2.rectangle(img, (int(w * 0.45), 0), (int(w * 0.55), int(h * 0.3)), (55, 58, 60), -1)
@@ -140,8 +141,9 @@ class SceneRenderer:
         closing = key[1] / 50.0
         y = np.clip(self.bg_y * g - amp // 2, 0, 255).astype(np.uint8)
         du, dv = shot.wb
-        u = cv2.add(self.bg_u, du) if du >= 0 else cv2.subtract(self.bg_u, -du)
-        v = cv2.add(self.bg_v, dv) if dv >= 0 else cv2.subtract(self.bg_v, -dv)
+        # OpenCV takes a number as a Scalar here; its stubs type that argument as an array
+        u = cv2.add(self.bg_u, du) if du >= 0 else cv2.subtract(self.bg_u, cast(Any, -du))
+        v = cv2.add(self.bg_v, dv) if dv >= 0 else cv2.subtract(self.bg_v, cast(Any, -dv))
         mask = np.zeros((h, w), np.uint8)
         # the fingers, in front of everything: they occlude the fruit's sides as they close
         gap = int((330 - 90 * closing) * w / 1280)
@@ -182,7 +184,7 @@ class SceneRenderer:
         g = shot.gain
         boxes = []
         if shot.fruit is not None:
-            boxes.append(self._fruit_box(shot))
+            boxes.append(self._fruit_box(shot, shot.fruit))
         if shot.leaf is not None:
             boxes.append((0, 0, w, h))
         if boxes:
@@ -193,13 +195,13 @@ class SceneRenderer:
             if x1 - x0 >= 4 and y1 - y0 >= 4:
                 saved = y[y0:y1, x0:x1].copy()
                 if shot.fruit is not None:
-                    self._fruit(y, u, v, shot, g)
+                    self._fruit(y, u, v, shot, shot.fruit, g)
                 if shot.leaf is not None:
                     self._leaf(y, u, v, shot.leaf, g)
                 # the drawn things get this frame's noise too; the fingers stay in front
                 roi = y[y0:y1, x0:x1]
                 cv2.add(roi, noise[y0:y1, x0:x1], dst=roi)
-                cv2.subtract(roi, amp // 2, dst=roi)
+                cv2.subtract(roi, cast(Any, amp // 2), dst=roi)  # a Scalar, as above
                 cv2.copyTo(saved, fingers[y0:y1, x0:x1], roi)
                 cu, cv_ = (
                     base_u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
@@ -214,8 +216,8 @@ class SceneRenderer:
                 )
         return y, u, v
 
-    def _fruit_box(self, shot: Shot) -> tuple[int, int, int, int]:
-        cx, cy, rx, ry = shot.fruit[:4]
+    def _fruit_box(self, shot: Shot, fruit: tuple) -> tuple[int, int, int, int]:
+        cx, cy, rx, ry = fruit[:4]
         bx, by = shot.blur_px
         x0 = max(0, int(cx - rx - abs(bx) - 6)) & ~1
         y0 = max(0, int(cy - ry - abs(by) - 6)) & ~1
@@ -240,8 +242,8 @@ class SceneRenderer:
                 self._noise[amp] = bank
             return bank
 
-    def _fruit(self, y, u, v, shot: Shot, g: float) -> None:
-        cx, cy, rx, ry, ang, hue, sat, albedo, calyx = shot.fruit
+    def _fruit(self, y, u, v, shot: Shot, fruit: tuple, g: float) -> None:
+        cx, cy, rx, ry, ang, hue, sat, albedo, calyx = fruit
         body = _bgr_to_yuv(_hsv_to_bgr(hue, sat, 255 * albedo * g * 0.8))
         lit = _bgr_to_yuv(_hsv_to_bgr(hue, sat * 0.9, 255 * min(1.0, albedo * g * 1.05)))
         centre = (int(cx), int(cy))
