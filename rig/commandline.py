@@ -46,7 +46,8 @@ class Command:
     usage: str | None = None
 
     def install(
-        self, commands: "argparse._SubParsersAction[argparse.ArgumentParser]", chosen: bool
+        # any parser's subcommands (the rig command's parser is an ArgumentParser subclass)
+        self, commands: "argparse._SubParsersAction[Any]", chosen: bool
     ) -> None:
         """Add this command to the `rig` parser; only the `chosen` one builds its arguments.
 

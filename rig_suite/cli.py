@@ -82,7 +82,7 @@ class _Parser(argparse.ArgumentParser):
 def _os_error(e: OSError) -> str:
     where = f"{e.filename}: " if e.filename else ""
     what = e.strerror or str(e)
-    hint = {
+    hints: dict[int | None, str] = {
         errno.ENOSPC: "free some space and try again",
         errno.EDQUOT: "free some space and try again",
         errno.EACCES: "check the permissions of that file or folder",
@@ -90,7 +90,8 @@ def _os_error(e: OSError) -> str:
         errno.EROFS: "its file system is read-only: choose another place",
         errno.ENOENT: "check the path",
         errno.EADDRINUSE: "another program holds that address: stop it, or wait and try again",
-    }.get(e.errno, "check the file or folder it names")
+    }
+    hint = hints.get(e.errno, "check the file or folder it names")
     return f"{where}{what}; {hint}"
 
 
