@@ -12,6 +12,7 @@ from rig.interfaces import (
     Device,
     DigitalOutput,
     LoadCell,
+    PressureRegulator,
     SensorBoard,
     SimulatedPerson,
     Stream,
@@ -36,6 +37,7 @@ class Rig:
     clock: Clock
     extra_streams: tuple[Stream, ...] = ()
     person: SimulatedPerson | None = None
+    pressure: PressureRegulator | None = None  # `[outputs.pressure]`, where the rig has one
 
     @property
     def simulated(self) -> bool:
@@ -48,7 +50,7 @@ class Rig:
         return (self.board, self.loadcell, self.camera, self.arm, *self.extra_streams)
 
     def devices(self) -> dict[str, Device]:
-        return {
+        devices: dict[str, Device] = {
             "arm": self.arm,
             "valve": self.valve,
             "magnet": self.magnet,
@@ -56,6 +58,9 @@ class Rig:
             "loadcell": self.loadcell,
             "camera": self.camera,
         }
+        if self.pressure is not None:
+            devices["pressure"] = self.pressure
+        return devices
 
     def connect(self) -> None:
         """Connect every device; report every failure at once."""
@@ -99,6 +104,14 @@ class Rig:
             (f"set the valve {outputs.valve.safe_state}", _safe(self.valve, outputs.valve)),
             (f"set the magnet {outputs.magnet.safe_state}", _safe(self.magnet, outputs.magnet)),
         ]
+        regulator, pressure = self.pressure, outputs.pressure
+        if regulator is not None and pressure is not None:
+            steps.append(
+                (
+                    f"set the pressure regulator to {pressure.safe_fraction:g}",
+                    lambda: regulator.set_fraction(pressure.safe_fraction),
+                )
+            )
         for what, action in steps:
             try:
                 action()

@@ -142,9 +142,45 @@ CameraConfig = Annotated[SimCameraConfig | OpenCVCameraConfig, Field(discriminat
 OutputConfig = Annotated[SimOutputConfig | XArmOutputConfig, Field(discriminator="kind")]
 
 
+class SimPressureConfig(_Section):
+    """A simulated pressure regulator: it scales the grip force of the simulated world."""
+
+    kind: Literal["sim"]
+    max_fraction: float = Field(
+        1.5, ge=1, le=3, description="highest setting, fraction of the working pressure"
+    )
+    safe_fraction: float = Field(1.0, ge=0, description="setting on every stop")
+
+
+class XArmAnalogPressureConfig(_Section):
+    """A proportional regulator on an xArm control-box analogue output (AO0 or AO1)."""
+
+    kind: Literal["xarm_controller_analog"]
+    pin: int = Field(ge=0, le=1, description="analogue output AO0 = 0, AO1 = 1")
+    volts_at_working: float = Field(
+        gt=0, le=10, description="output voltage that sets the working pressure"
+    )
+    max_fraction: float = Field(1.5, ge=1, le=3)
+    safe_fraction: float = Field(1.0, ge=0)
+
+    @model_validator(mode="after")
+    def _in_range(self):
+        if self.volts_at_working * self.max_fraction > 10:
+            raise ValueError("volts_at_working × max_fraction exceeds the output's 10 V")
+        return self
+
+
+PressureConfig = Annotated[
+    SimPressureConfig | XArmAnalogPressureConfig, Field(discriminator="kind")
+]
+
+
 class OutputsConfig(_Section):
     valve: OutputConfig = Field(description="gripper valve: engaged = fingers closed")
     magnet: OutputConfig = Field(description="release magnet: engaged = string held")
+    pressure: PressureConfig | None = Field(
+        None, description="the gripper's pressure regulator, where the rig has one"
+    )
 
 
 # --- motion and safety ---------------------------------------------------------------
@@ -234,6 +270,40 @@ class QaConfig(_Section):
     )
 
 
+CorrectiveAction = Literal["pause", "slow", "back_off", "raise_grip"]
+
+
+class CorrectionConfig(_Section):
+    """What a corrective plan (`pick-assist`) may do when the live grasp state says slip.
+
+    On slip it takes `actions` in order, then goes on pulling; every motion still goes
+    through the workspace and speed check. `raise_grip` needs `[outputs.pressure]`.
+    """
+
+    actions: tuple[CorrectiveAction, ...] = Field(
+        ("back_off", "slow"), description="what to do on slip, in order"
+    )
+    back_off_mm: float = Field(3.0, gt=0, le=20, description="back along the pull, mm")
+    pause_s: float = Field(0.3, ge=0, le=5, description="hold the arm still, s")
+    slow_factor: float = Field(0.5, gt=0, le=1, description="pull speed after a slip / drawn")
+    raise_grip_fraction: float = Field(
+        1.0, gt=0, le=1, description="regulator setting on slip, fraction of full supply"
+    )
+    max_corrections: int = Field(3, ge=0, description="slips acted on per trial")
+    min_probability: float = Field(
+        0.6, ge=0, le=1, description="act only on a decision at least this sure"
+    )
+    max_age_ms: float = Field(
+        100.0, gt=0, description="act only on a decision about a sample this recent"
+    )
+
+    @model_validator(mode="after")
+    def _once_each(self):
+        if len(set(self.actions)) != len(self.actions):
+            raise ValueError(f"each corrective action at most once, not {list(self.actions)}")
+        return self
+
+
 Triple = tuple[float, float, float]
 
 
@@ -266,6 +336,7 @@ class RigConfig(_Section):
     sim: SimWorldConfig = SimWorldConfig()
     calibration: CalibrationConfig = CalibrationConfig()
     qa: QaConfig = QaConfig()
+    correction: CorrectionConfig = CorrectionConfig()
 
     @property
     def is_simulated(self) -> bool:
@@ -278,6 +349,7 @@ class RigConfig(_Section):
                 self.camera,
                 self.outputs.valve,
                 self.outputs.magnet,
+                *([self.outputs.pressure] if self.outputs.pressure is not None else []),
             )
         )
 
@@ -292,6 +364,15 @@ class RigConfig(_Section):
                 "outputs": OutputsConfig(
                     valve=SimOutputConfig(kind="sim", safe_state=self.outputs.valve.safe_state),
                     magnet=SimOutputConfig(kind="sim", safe_state=self.outputs.magnet.safe_state),
+                    pressure=(
+                        SimPressureConfig(
+                            kind="sim",
+                            max_fraction=self.outputs.pressure.max_fraction,
+                            safe_fraction=self.outputs.pressure.safe_fraction,
+                        )
+                        if self.outputs.pressure is not None
+                        else None
+                    ),
                 ),
             }
         )

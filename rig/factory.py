@@ -31,6 +31,8 @@ def build_rig(
         "outputs.valve": config.outputs.valve.kind,
         "outputs.magnet": config.outputs.magnet.kind,
     }
+    if config.outputs.pressure is not None:
+        kinds["outputs.pressure"] = config.outputs.pressure.kind
     sim = [k for k, v in kinds.items() if v == "sim"]
     if sim:
         raise ConfigError(
@@ -64,6 +66,14 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_n
     magnet = XArmOutput(
         arm, o.magnet.kind, o.magnet.pin, o.magnet.active_high, name="release magnet"
     )
+    pressure = None
+    if o.pressure is not None:
+        from rig.xarm.output import XArmAnalogOutput
+
+        p = o.pressure
+        pressure = XArmAnalogOutput(
+            arm, p.pin, p.volts_at_working, p.max_fraction, p.safe_fraction
+        )
     b = config.board
     board = ArduinoBoard(
         b.port,
@@ -97,6 +107,7 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_n
         camera=camera,
         clock=clock,
         person=person,
+        pressure=pressure,
     )
 
 
@@ -129,7 +140,7 @@ def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool, start_ns
     from rig.sim.twins.camera import SimCamera
     from rig.sim.twins.clock import SimClock
     from rig.sim.twins.loadcell import SimLoadCell
-    from rig.sim.twins.outputs import SimMagnet, SimValve
+    from rig.sim.twins.outputs import SimMagnet, SimPressureRegulator, SimValve
     from rig.sim.twins.truth import SimTruthStream
 
     world = SimWorld(config, seed, start_ns)
@@ -150,6 +161,11 @@ def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool, start_ns
         clock=SimClock(world, realtime=realtime),
         extra_streams=(truth,),
         person=SimOperator(world, specimens),
+        pressure=(
+            SimPressureRegulator(world, config.outputs.pressure.max_fraction)
+            if config.outputs.pressure is not None
+            else None
+        ),
     )
 
 

@@ -120,6 +120,19 @@ class DigitalOutput(Device, Protocol):
     def engaged(self) -> bool: ...
 
 
+class PressureRegulator(Device, Protocol):
+    """An analogue output setting the gripper's supply pressure: `[outputs.pressure]`.
+
+    The setting is a fraction of the rig's working pressure (1.0: as without a
+    regulator); a rig file bounds it (`max_fraction`) and names its safe setting.
+    """
+
+    def set_fraction(self, fraction: float) -> None: ...
+
+    @property
+    def fraction(self) -> float: ...
+
+
 @runtime_checkable
 class SensorBoard(Stream, Protocol):
     """The Arduino: three IMUs, IR, tension and tactile at 150 Hz."""

@@ -68,6 +68,25 @@ class SimTruth(_Payload):
     in_grasp: bool
 
 
+class GraspStateReading(_Payload):
+    """An online classifier's decision on one /board sample (`/grasp_state`).
+
+    `state` is the class after the model's own majority filter, `probabilities` the
+    model's class probabilities on this sample (in `classes` order), `sample_seq` and
+    `sample_time_ns` the /board sample it decided on, `latency_ms` the wall time from
+    that sample reaching the host to the decision, `model` what decided.
+    """
+
+    state: str
+    raw_state: str
+    probabilities: list[float]
+    classes: list[str]
+    sample_seq: int
+    sample_time_ns: int
+    latency_ms: float
+    model: str = ""
+
+
 @dataclass(frozen=True, slots=True)
 class CameraFrame:
     """The camera's own JPEG bytes, never re-encoded."""
@@ -78,7 +97,9 @@ class CameraFrame:
     frame_id: str = "gripper_camera"
 
 
-Payload = BoardReading | ForceReading | ArmState | Event | SimTruth | CameraFrame
+Payload = (
+    BoardReading | ForceReading | ArmState | Event | SimTruth | GraspStateReading | CameraFrame
+)
 
 
 @dataclass(frozen=True, slots=True)

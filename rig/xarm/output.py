@@ -91,3 +91,76 @@ def _pin_name(kind: Kind, pin: int) -> str:
     if kind == "xarm_tool_gpio":
         return f"TO{pin}"
     return f"CO{pin}" if pin < 8 else f"DO{pin - 8}"
+
+
+class XArmAnalogOutput(OutputDevice):
+    """A proportional pressure regulator on the control box's analogue output AO0 or AO1.
+
+    The setting is a fraction of the working pressure: `volts_at_working` × fraction volts
+    (0–10 V), written through the XArm's SDK connection (`set_cgpio_analog`).
+    """
+
+    def __init__(
+        self,
+        arm: XArm,
+        pin: int,
+        volts_at_working: float,
+        max_fraction: float,
+        safe_fraction: float = 1.0,
+        name: str = "pressure regulator",
+    ) -> None:
+        if pin not in (0, 1):
+            raise ConfigError(f"{name}: the control box has analogue outputs 0 and 1, not {pin}")
+        super().__init__()
+        self.arm, self.pin, self.name = arm, pin, name
+        self.volts_at_working, self.max_fraction = volts_at_working, max_fraction
+        self.safe_fraction = safe_fraction
+        self._fraction = 0.0
+
+    def _open(self) -> None:
+        """Set the safe setting (the working pressure) as soon as the arm is connected."""
+        self._connected = True
+        try:
+            self.set_fraction(self.safe_fraction)
+        finally:
+            self._connected = False
+
+    def describe(self) -> str:
+        return (
+            f"AO{self.pin} on the xArm's control box, {self.volts_at_working:g} V = the working "
+            "pressure"
+        )
+
+    @property
+    def fraction(self) -> float:
+        return self._fraction
+
+    def set_fraction(self, fraction: float) -> None:
+        if not 0.0 <= fraction <= self.max_fraction:
+            raise ConfigError(
+                f"the {self.name} goes from 0 to {self.max_fraction:g} of the working "
+                f"pressure ([outputs.pressure] max_fraction), not {fraction:g}"
+            )
+        if not self._connected:
+            raise NotConnectedError(self.name)
+        volts = round(self.volts_at_working * fraction, 3)
+        api = self._api()
+        # sync=False: applied at once, not queued behind the pull (as the digital outputs)
+        sdk.call(
+            f"set_cgpio_analog({self.pin}, {volts}) for the {self.name}",
+            api.set_cgpio_analog,
+            self.pin,
+            volts,
+            sync=False,
+        )
+        self._fraction = fraction
+        self._writes += 1
+
+    def _set(self, on: bool) -> None:  # a regulator is set, not engaged
+        self.set_fraction(1.0 if on else 0.0)
+
+    def _api(self):
+        try:
+            return self.arm.sdk
+        except NotConnectedError:
+            raise NotConnectedError(f"the xArm that the {self.name} is wired to") from None

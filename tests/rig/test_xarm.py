@@ -414,3 +414,21 @@ def test_a_real_arm_reports_its_version_and_pose():
         print(f"xArm at {ip}: {api.version}, SN {api.sn}, pose {pose}")
     finally:
         api.disconnect()
+
+
+def test_the_pressure_regulator_sets_the_analogue_output_mid_move(arm, fake):
+    from rig.xarm.output import XArmAnalogOutput
+
+    regulator = XArmAnalogOutput(arm, 1, volts_at_working=4.0, max_fraction=1.5)
+    with regulator:
+        assert fake.analog_outputs[1] == pytest.approx(4.0, abs=0.01)  # connect: working
+        arm.move(line(-30.0))
+        wait_until(lambda: fake.state == 1, 2, "the line to start")
+        regulator.set_fraction(1.25)
+        assert fake.state == 1  # applied at once, not queued behind the pull
+        assert fake.analog_outputs[1] == pytest.approx(5.0, abs=0.01)
+        assert regulator.fraction == 1.25
+        with pytest.raises(ConfigError, match="max_fraction"):
+            regulator.set_fraction(1.6)
+        assert fake.analog_outputs[1] == pytest.approx(5.0, abs=0.01)
+        assert fake.analog_outputs[0] == 0.0

@@ -79,11 +79,18 @@ def seat(specimen: Specimen, gripper_mm, on_magnet: bool) -> GraspState:
 
 
 def step(
-    g: GraspState, gripper_mm, gripper_accel_x_mm_s2: float, valve_on: bool, dt: float, t_ns: int
+    g: GraspState,
+    gripper_mm,
+    gripper_accel_x_mm_s2: float,
+    valve_on: bool,
+    dt: float,
+    t_ns: int,
+    setting: float = 1.0,
 ) -> None:
-    """Advance the grasp by `dt` seconds with the gripper at `gripper_mm`."""
+    """Advance the grasp by `dt` seconds with the gripper at `gripper_mm`; `setting` is a
+    pressure regulator's, a fraction of the working pressure."""
     sp = g.specimen
-    target = 1.0 if valve_on else 0.0
+    target = setting if valve_on else 0.0
     g.pressure += (target - g.pressure) * min(1.0, dt / PRESSURE_TIME_CONSTANT_S)
     if not g.in_grasp:
         g.tension_n = g.friction_n = g.normal_n = 0.0

@@ -29,6 +29,7 @@ class Gripper:
         self.tau_p = f.pressure_time_constant_s
         self.supply = 1.0 + float(session.uniform(-1, 1)) * cfg.grasp.supply_variation
         self.pressure = 0.0
+        self.setting = 1.0  # a pressure regulator's setting (the world passes it on)
         self.valve_on = False
         self.bend = [u(f.bending_n_per_rad) for _ in range(2)]
         self.wn = [2 * math.pi * u(f.natural_hz) for _ in range(2)]
@@ -98,7 +99,7 @@ class Gripper:
 
         Returns whether the slower mechanics (bending, vibration) advanced this call."""
         self.t_s += dt
-        target = self.supply if self.valve_on else 0.0
+        target = self.supply * self.setting if self.valve_on else 0.0
         p = self.pressure + (target - self.pressure) * min(1.0, dt / self.tau_p)
         self.pressure = p
 

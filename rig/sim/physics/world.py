@@ -58,6 +58,8 @@ class SimWorld:
         self.trajectory_start_ns = start_ns
         self.arm_stopped = False
         self._valve_on = False
+        # a pressure regulator's setting, fraction of the working pressure (1.0 without one)
+        self._pressure_setting = 1.0
         self.magnet_on = True
         self.grasp: grasp.GraspState | FruitInGrasp | None = None
         self.trial_index = 0
@@ -103,6 +105,16 @@ class SimWorld:
         self._valve_on = on
         if self.realistic:
             self.hand.set_valve(on)
+
+    @property
+    def pressure_setting(self) -> float:
+        return self._pressure_setting
+
+    @pressure_setting.setter
+    def pressure_setting(self, fraction: float) -> None:
+        self._pressure_setting = fraction
+        if self.realistic:
+            self.hand.setting = fraction
 
     def start_motion(self, trajectory: Trajectory) -> None:
         self.trajectory = trajectory
@@ -204,7 +216,13 @@ class SimWorld:
         self.gripper_velocity = velocity
         if self.grasp is not None:
             grasp.step(
-                self.grasp, self.gripper, float(self.gripper_accel[0]), self.valve_on, STEP_S, t
+                self.grasp,
+                self.gripper,
+                float(self.gripper_accel[0]),
+                self.valve_on,
+                STEP_S,
+                t,
+                self.pressure_setting,
             )
         self.t_ns = t
         if self._next_emit_ns is not None and t >= self._next_emit_ns:

@@ -1,6 +1,6 @@
 """The gripper valve and the release magnet, as simulated digital outputs."""
 
-from rig.errors import NotConnectedError
+from rig.errors import ConfigError, NotConnectedError
 from rig.sim.physics.world import SimWorld
 
 
@@ -61,3 +61,27 @@ class SimMagnet(SimValve):
     @property
     def engaged(self) -> bool:
         return self.world.magnet_on
+
+
+class SimPressureRegulator(SimValve):
+    """The gripper's pressure regulator: its setting scales the valve's pressure in the
+    simulated world (1.0: the working pressure, as a rig without a regulator has)."""
+
+    name = "simulated pressure regulator"
+
+    def __init__(self, world: SimWorld, max_fraction: float) -> None:
+        super().__init__(world)
+        self.max_fraction = max_fraction
+
+    def set_fraction(self, fraction: float) -> None:
+        self._require()
+        if not 0.0 <= fraction <= self.max_fraction:
+            raise ConfigError(
+                f"the {self.name} goes from 0 to {self.max_fraction:g} of the working "
+                f"pressure ([outputs.pressure] max_fraction), not {fraction:g}"
+            )
+        self.world.pressure_setting = fraction
+
+    @property
+    def fraction(self) -> float:
+        return self.world.pressure_setting

@@ -23,6 +23,7 @@ from rig.config import (
     OpenCVCameraConfig,
     OutputsConfig,
     RigConfig,
+    XArmAnalogPressureConfig,
     XArmConfig,
     XArmOutputConfig,
 )
@@ -37,6 +38,7 @@ from rig.sim.wire.pty_board import PtyBoard
 from rig.sim.wire.truth import WireTruthStream
 
 VALVE_PIN, MAGNET_PIN = 0, 1
+PRESSURE_PIN, PRESSURE_VOLTS = 0, 5.0  # AO0; 5 V sets the working pressure
 CAMERA_SECONDS = 10
 # The simulated board is a thread of this process, so it shares the GIL with the drivers,
 # the recorder and the runner: on a loaded 2-core machine it has been held up for 331 ms
@@ -61,6 +63,7 @@ class _DrivenSource:
         self.rig = rig
         self.board = SimSensorBoard(rig.world, rig.config.board.rate_hz)
         self._valve = self._magnet = None
+        self._pressure = rig.config.outputs.pressure is not None
 
     def __call__(self, t_ns: int):
         rig, world = self.rig, self.rig.world
@@ -72,6 +75,9 @@ class _DrivenSource:
             if magnet != self._magnet:
                 self._magnet = magnet
                 world.set_magnet(magnet)
+            if self._pressure:  # the regulator on AO0 sets the valve's pressure
+                volts = rig.fake.analog_outputs[PRESSURE_PIN]
+                world.pressure_setting = volts / PRESSURE_VOLTS if valve else 1.0
             world.advance_following(t_ns, rig.fake.position)
             for truth in rig.truths:  # t_ns counts from the board's origin on the host clock
                 truth.sample(rig.board.monotonic_ns(t_ns), world)
@@ -220,6 +226,17 @@ class WireSimRig:
                         kind="xarm_controller_gpio",
                         pin=MAGNET_PIN,
                         safe_state=outputs.magnet.safe_state,
+                    ),
+                    pressure=(
+                        XArmAnalogPressureConfig(
+                            kind="xarm_controller_analog",
+                            pin=PRESSURE_PIN,
+                            volts_at_working=PRESSURE_VOLTS,
+                            max_fraction=outputs.pressure.max_fraction,
+                            safe_fraction=outputs.pressure.safe_fraction,
+                        )
+                        if outputs.pressure is not None
+                        else None
                     ),
                 ),
             }

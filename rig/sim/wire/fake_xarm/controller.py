@@ -73,6 +73,7 @@ class FakeController:
         self.reset_outputs_when_stopped = {0: True, 1: True}  # on, so a backend must decide
         self.cgpio = [0] * 16
         self.tgpio = [0] * 5
+        self.analog = [0.0, 0.0]  # AO0, AO1 in volts (set_cgpio_analog)
         self.gpio_writes: list[GpioWrite] = []
         self.registers: list[int] = []
         self.moves: list[Move] = []
@@ -90,7 +91,8 @@ class FakeController:
             36: self._set_load, 37: self._set_collision, 38: self._set_teach,
             41: lambda p: wire.floats(self.pose_now()), 42: self._joints,
             127: self._tgpio_write, 128: self._tgpio_read, 131: lambda p: struct.pack(">H", 0),
-            134: self._cgpio_write, 146: self._io_reset, 253: self._feedback_check,
+            134: self._cgpio_write, 135: lambda p: self._analog_write(0, p),
+            136: lambda p: self._analog_write(1, p), 146: self._io_reset, 253: self._feedback_check,
             254: self._feedback_type,
         }  # fmt: skip
 
@@ -314,6 +316,12 @@ class FakeController:
                     pin = bank * 8 + bit
                     self.cgpio[pin] = int(bool(word & (1 << bit)))
                     self.gpio_writes.append(GpioWrite("controller", pin, self.cgpio[pin], sync))
+        return b""
+
+    def _analog_write(self, pin: int, p: bytes) -> bytes:
+        """AO0/AO1: a u16 of volts / 10 × 4095 (and a sync byte from firmware 2.4.101)."""
+        (counts,) = struct.unpack_from(">H", p)
+        self.analog[pin] = counts * 10.0 / 4095.0
         return b""
 
     def _io_reset(self, p: bytes) -> bytes:

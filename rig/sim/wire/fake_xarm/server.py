@@ -178,6 +178,7 @@ class FakeXArm:
     tcp_load = property(lambda self: self._read("tcp_load"))
     cgpio_outputs = property(lambda self: list(self._read("cgpio")))
     tgpio_outputs = property(lambda self: list(self._read("tgpio")))
+    analog_outputs = property(lambda self: list(self._read("analog")), doc="AO0, AO1 in volts")
     gpio_writes = property(lambda self: list(self._read("gpio_writes")))
     registers = property(lambda self: list(self._read("registers")), doc="every register requested")
     moves = property(lambda self: list(self._read("moves")))
