@@ -76,6 +76,7 @@ class SessionRecord(_Record):
     versions: dict[str, str] = Field(default_factory=dict)
     git_commit: str = "unknown"
     hardware: str = "unknown"
+    classifier: str = Field("", description="the online classifier (rig run --classifier)")
 
     def to_json(self) -> str:
         return self.model_dump_json(indent=2) + "\n"

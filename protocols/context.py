@@ -20,11 +20,12 @@ from typing import TYPE_CHECKING
 
 from protocols.results import TrialResult
 from protocols.schedule import ScheduledTrial
-from rig.config import TrialTimingConfig
+from rig.config import CorrectionConfig, TrialTimingConfig
 from rig.samples import Sample
 from trajectories import Pose, Trajectory, plan_line
 
 if TYPE_CHECKING:
+    from protocols.live import Decision
     from protocols.runner import TrialRunner
 
 
@@ -139,6 +140,80 @@ class TrialContext:
     def fire_release(self) -> None:
         """Fire the release magnet now (refused, on /events, where the protocol has none)."""
         self._runner.release("plan")
+
+    # --- the live grasp state and corrective actions ----------------------------------
+
+    @property
+    def correction(self) -> CorrectionConfig:
+        """The rig file's `[correction]`: what a corrective plan may do, and when."""
+        return self._runner.rig.config.correction
+
+    @property
+    def has_classifier(self) -> bool:
+        """Whether an online classifier runs (`rig run --classifier`)."""
+        return self._runner.live is not None
+
+    def grasp_state(self) -> "Decision | None":
+        """The online classifier's newest decision, while it is fresh and the classifier
+        healthy; None otherwise (no classifier, a failed or lagging one: go on uncorrected).
+        """
+        return self._runner.grasp_state()
+
+    def back_off(self, mm: float, decision: "Decision") -> None:
+        """Stop, and move `mm` back along the pull from where the arm is (checked first)."""
+        start, end = self.trial.pull_trajectory.start, self.trial.pull_trajectory.end
+        here = self.pose()
+        a, b = start.as_list(), end.as_list()
+        d = [q - p for p, q in zip(a[:3], b[:3], strict=True)]
+        length = sum(v * v for v in d) ** 0.5 or 1.0
+        back = [h - mm * v / length for h, v in zip(here.as_list()[:3], d, strict=True)]
+        target = Pose(*back, *here.as_list()[3:])
+        motion = self._runner.rig.config.pull
+        line = plan_line(here, target, self.trial.pull.speed_mm_s, motion.acceleration_mm_s2)
+        self._runner.rig.arm.stop()
+        self._runner.corrective("back_off", decision, mm=mm)
+        self.wait_while_moving()
+        self.move(line)
+
+    def pause_pull(self, seconds: float, decision: "Decision") -> None:
+        """Stop the pull and hold the arm still for `seconds`."""
+        self._runner.rig.arm.stop()
+        self._runner.corrective("pause", decision, seconds=seconds)
+        self.wait_while_moving()
+        self.wait(seconds)
+
+    def raise_grip(self, fraction: float, decision: "Decision") -> bool:
+        """Set the gripper's pressure regulator to `fraction` of full supply (False where
+        the rig has none)."""
+        if not self._runner.raise_grip(fraction):
+            return False
+        self._runner.corrective("raise_grip", decision, fraction=fraction)
+        return True
+
+    def correct_slip(self, decision: "Decision") -> None:
+        """On slip: what the rig file's `[correction] actions` allow, in order, then pull on
+        (slower, where `slow` is one of them)."""
+        cfg = self._runner.rig.config.correction
+        speed = self.trial.pull.speed_mm_s
+        for action in cfg.actions:
+            if action == "raise_grip":
+                self.raise_grip(cfg.raise_grip_fraction, decision)
+            elif action == "back_off":
+                self.back_off(cfg.back_off_mm, decision)
+            elif action == "pause":
+                self.pause_pull(cfg.pause_s, decision)
+            elif action == "slow":
+                speed = speed * cfg.slow_factor
+                if self.arm_moving:
+                    self._runner.rig.arm.stop()
+                self._runner.corrective("slow", decision, speed_mm_s=round(speed, 3))
+        self.slow_pull(speed)
+
+    def end_pull(self, decision: "Decision", why: str) -> None:
+        """Stop pulling at once because of `decision` (a pick or a failed grasp)."""
+        self._runner.rig.arm.stop()
+        self._runner.corrective("stop", decision, reason=why)
+        self.wait_while_moving()
 
     # --- building blocks -------------------------------------------------------------
 

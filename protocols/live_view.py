@@ -17,9 +17,10 @@ LAYOUT = "docs/foxglove/rig-layout.json"  # the rig's Foxglove layout, in the re
 class LiveView:
     """Serve a session's streams and events on 127.0.0.1:`port` (0: any free port)."""
 
-    def __init__(self, rig, port: int = DEFAULT_PORT) -> None:
+    def __init__(self, rig, port: int = DEFAULT_PORT, extra=()) -> None:
         self.rig = rig
-        self.server = LiveServer(recording_channels(rig), port=port, name="rig-suite live view")
+        channels = recording_channels(rig, extra)
+        self.server = LiveServer(channels, port=port, name="rig-suite live view")
         self._unsubscribe: list = []
 
     def start(self) -> "LiveView":

@@ -17,13 +17,15 @@ class TrialRecording:
     A block that raises before `finish` aborts the recording (`TrialRecorder`'s abort path).
     """
 
-    def __init__(self, rig, path, metadata: dict[str, str], rig_text: str, block: bool) -> None:
+    def __init__(
+        self, rig, path, metadata: dict[str, str], rig_text: str, block: bool, extra=()
+    ) -> None:
         self.rig = rig
         self.tally = TrialTally()
         cfg = rig.config.recording
         self.recorder = TrialRecorder(
             path,
-            recording_channels(rig),
+            recording_channels(rig, extra),
             metadata=metadata,
             attachments={"rig.toml": rig_text.encode()},
             compression=cfg.compression,
@@ -65,6 +67,7 @@ class TrialRecording:
         release_ns: int | None,
         notes: list[str],
         specimen_id: str,
+        live=None,
     ) -> tuple[TrialResult, RecordingError | None]:
         """Judge, write the outcome, finish the file; a recording error leaves the partial."""
         tally = self.tally
@@ -88,6 +91,9 @@ class TrialRecording:
             "notes": json.dumps(notes),
             "attempt": str(attempt),
         }
+        if live is not None:  # the online classifier's tally (a `protocols.live.LiveTally`)
+            outcome.update(live.outcome())
+            outcome["qa_notes"] = "; ".join(live.problems())
         # what the drivers counted during this trial: bad frames, lost frames, stalls …
         for key, value in self.rig.counters().items():
             outcome[key] = str(value - self._counters_at_start.get(key, 0))
@@ -136,12 +142,13 @@ class TrialRecording:
         }
 
 
-def recording_channels(rig) -> list:
-    """The channels of a trial file: every stream of the rig, then /events.
+def recording_channels(rig, extra=()) -> list:
+    """The channels of a trial file: every stream of the rig, then /events, then `extra`
+    (an online classifier's `/grasp_state`).
 
     The live view serves exactly these, so a topic added here is recorded and watched.
     """
-    return [channel_for_stream(s) for s in rig.streams] + [events_channel()]
+    return [channel_for_stream(s) for s in rig.streams] + [events_channel(), *extra]
 
 
 def trial_metadata(

@@ -28,6 +28,7 @@ from acquisition import Session
 from protocols.context import StopRequested, TrialContext
 from protocols.health import HealthCheck
 from protocols.latest import LatestSamples
+from protocols.live import Decision, LiveGraspState
 from protocols.operator import Operator
 from protocols.recording import TrialRecording, trial_metadata
 from protocols.registry import RegisteredProtocol
@@ -48,6 +49,7 @@ from protocols.results import RunFault, RunStopped, TrialResult, describe
 from protocols.schedule import Schedule, ScheduledTrial
 from protocols.updates import (
     EventHappened,
+    GraspStateChanged,
     Level,
     Notice,
     PhaseChanged,
@@ -91,6 +93,7 @@ class TrialRunner(RunnerRequests):
         operator: Operator,
         observers: Iterable[Observer] = (),
         trials: list[int] | None = None,
+        live: LiveGraspState | None = None,
     ) -> None:
         super().__init__()
         self.rig = rig
@@ -118,6 +121,10 @@ class TrialRunner(RunnerRequests):
         self._notes: list[str] = []
         self._event_subscribers: tuple[Callable[[Sample], None], ...] = ()
         self._recorded_subscribers: tuple[Callable[[Sample], None], ...] = ()
+        # the online classifier (`rig run --classifier`), None without one
+        self.live = live
+        self._decision_seen = 0
+        self._shown_state = ""
         operator.attach(self)
 
     @property
@@ -320,7 +327,11 @@ class TrialRunner(RunnerRequests):
         metadata = trial_metadata(
             trial, attempt, supersedes, self.spec.name, self.session, self._specimen_id
         )
-        rec = TrialRecording(rig, path, metadata, self.session.record.rig_text, self._virtual)
+        live = self.live
+        extra = (live.channel(),) if live is not None else ()
+        rec = TrialRecording(
+            rig, path, metadata, self.session.record.rig_text, self._virtual, extra
+        )
         # anything that fails before the file is finished aborts the recording (kept on disk)
         with rec:
             try:
@@ -340,6 +351,8 @@ class TrialRunner(RunnerRequests):
                     self._health.unwatch()
                     rec.unsubscribe()
                     self._latest.clear()
+                    live_tally = live.end_trial() if live is not None else None
+                    self._shown_state = ""
                 if status == "aborted":
                     self.event("trial_aborted", {"reason": reason, "fault": fault is not None})
             finally:
@@ -353,6 +366,7 @@ class TrialRunner(RunnerRequests):
                 self._release_ns,
                 self._notes,
                 self._specimen_id,
+                live_tally,
             )
         context.result = result
         if error is not None and fault is None:
@@ -386,7 +400,20 @@ class TrialRunner(RunnerRequests):
                 self._specimen_id,
             )
         )
-        rec.subscribe(self._latest, *self._recorded_subscribers)
+        live = self.live
+        if live is None:
+            rec.subscribe(self._latest, *self._recorded_subscribers)
+        else:
+            others = self._recorded_subscribers
+
+            def publish(sample: Sample) -> None:  # /grasp_state: the file and the live view
+                rec.sink(sample)
+                for other in others:
+                    other(sample)
+
+            live.begin_trial(publish, self.rig.clock)
+            self._decision_seen = live.number
+            rec.subscribe(self._latest, live, *others)
         self._health.watch(rec.tally, rec.sink, rec.start_ns)
 
     def _finished(self, result: TrialResult, entry: dict, fault: bool) -> None:
@@ -462,7 +489,18 @@ class TrialRunner(RunnerRequests):
     def _tick(self, until_ns: int | None = None) -> None:
         clock = self.rig.clock
         target = clock.now_ns() + TICK_NS
-        clock.sleep_until(target if until_ns is None else min(target, until_ns))
+        target = target if until_ns is None else min(target, until_ns)
+        live = self.live if self._recording is not None else None
+        if live is not None and not self.rig.config.is_simulated:
+            # devices that run by themselves: wake as soon as the classifier decides, so
+            # that a plan acts on a decision at once, not at the next tick
+            live.wait_for_decision(self._decision_seen, (target - clock.now_ns()) / 1e9)
+        else:
+            clock.sleep_until(target)  # an in-process simulated world advances in here
+            if live is not None and self._virtual:
+                live.settle()  # virtual time: the decisions up to now, as a seed gives them
+        if live is not None:
+            self._grasp_state(live)
         while True:
             try:
                 request = self._requests.get_nowait()
@@ -470,6 +508,58 @@ class TrialRunner(RunnerRequests):
                 break
             self._serve(request)
         self._health(clock.now_ns())
+
+    def _grasp_state(self, live: LiveGraspState) -> None:
+        """Tell the observers (the console's strip) of each new decision."""
+        decision = live.current()
+        if decision is None or decision.number == self._decision_seen:
+            return
+        self._decision_seen = decision.number
+        changed = decision.state != self._shown_state
+        self._shown_state = decision.state
+        self._notify(GraspStateChanged(self.trial_index, decision, changed))
+
+    def grasp_state(self) -> Decision | None:
+        """The newest fresh decision of the online classifier, None without a usable one.
+
+        Fresh: about a sample at most `[correction] max_age_ms` old on the session clock.
+        """
+        live = self.live
+        decision = live.current() if live is not None and self._recording is not None else None
+        if decision is None:
+            return None
+        age_ms = (self.rig.clock.now_ns() - decision.sample_time_ns) / 1e6
+        return decision if age_ms <= self.rig.config.correction.max_age_ms else None
+
+    def raise_grip(self, fraction: float) -> bool:
+        """Set the pressure regulator, where the rig has one (False where not)."""
+        regulator = self.rig.pressure
+        if regulator is None:
+            return False
+        regulator.set_fraction(fraction)
+        return True
+
+    def corrective(self, action: str, decision: Decision, **detail: str | float | int) -> None:
+        """Put a corrective action on /events with the decision and latency that caused it.
+
+        Called right after the command left for the device: `latency_ms` is the wall time
+        from the /board sample's arrival at the host to here.
+        """
+        latency_ms = round(decision.since_arrival_ms(), 3)
+        self.event(
+            "corrective_action",
+            {
+                "action": action,
+                "state": decision.state,
+                "probability": round(decision.probability, 4),
+                "sample_seq": decision.sample_seq,
+                "sample_time_ns": decision.sample_time_ns,
+                "inference_ms": round(decision.latency_ms, 4),
+                "latency_ms": latency_ms,
+                **detail,
+            },
+            latency_ms=latency_ms,
+        )
 
     def _idle_until(self, done: Callable[[], bool]) -> None:
         """Serve requests until `done()`; on unpaced virtual time the world holds still."""

@@ -25,6 +25,7 @@ from acquisition.integrity import last_recorded_ns
 from acquisition.provenance import git_commit, versions
 from acquisition.record import ProtocolOrigin
 from acquisition.recovery import RecoveredTrial, recover_trials
+from protocols.live import GraspClassifier, LiveGraspState
 from protocols.live_view import LiveView, live_port
 from protocols.operator import Operator, PersonAtConsole, SimulatedOperator, Unattended
 from protocols.registry import RegisteredProtocol, get_protocol
@@ -163,6 +164,7 @@ def start_session(
     console: bool = False,
     wire: WireSimulators | None = None,
     live: bool | int | None = None,
+    classifier: GraspClassifier | None = None,
 ) -> SessionRun:
     """Draw the schedule, build the rig and open a new session under `out`: all but running.
 
@@ -183,6 +185,10 @@ def start_session(
         live: serve the streams and events to Foxglove while it runs, on 127.0.0.1 at
             this port (True: 8765; 0: any free port); `SessionRun.live.url` says where.
             A simulated rig is then paced to the wall clock unless `realtime` says not.
+        classifier: an online grasp-state classifier (`analysis.online.load_online`, or
+            any `protocols.live.GraspClassifier`): it decides on every /board sample while
+            a trial records, off the runner's thread, and its decisions go on
+            `/grasp_state`, to the console and to the plan (`TrialContext.grasp_state`).
     """
     n, seed = _count(n), _seed(seed)
     port = live_port(live)
@@ -212,15 +218,19 @@ def start_session(
         git_commit=git_commit(),
         hardware=hardware or ("simulated rig (SimWorld)" if config.is_simulated else "lab rig"),
     )
+    if classifier is not None:
+        record = record.model_copy(update={"classifier": classifier.name})
     exit_stack = ExitStack()
-    view = _live(port, built, exit_stack)  # first: a port in use leaves no session behind
+    stream = _grasp_state(classifier, exit_stack)
+    # first: a port in use leaves no session behind
+    view = _live(port, built, exit_stack, stream)
     try:
         session = create_session(Path(out), record)
         exit_stack.enter_context(session.locked())  # a `--resume` of it waits for this run
     except BaseException:
         exit_stack.close()
         raise
-    runner = TrialRunner(built, registered, schedule, session, operator)
+    runner = TrialRunner(built, registered, schedule, session, operator, live=stream)
     return SessionRun(built, runner, session, schedule, live=view, _exit=exit_stack)
 
 
@@ -231,6 +241,7 @@ def resume_session(
     console: bool = False,
     wire: WireSimulators | None = None,
     live: bool | int | None = None,
+    classifier: GraspClassifier | None = None,
 ) -> SessionRun:
     """Rebuild a session's rig and schedule from its session.json and go on where it stopped.
 
@@ -298,8 +309,11 @@ def resume_session(
                     f"cannot write the journal of {session.path} ({e.strerror or e}): "
                     "free some space or fix its permissions, then resume the session"
                 ) from None
-        runner = TrialRunner(built, registered, schedule, session, operator, trials=plan.trials)
-        view = _live(port, built, exit_stack)
+        stream = _grasp_state(classifier, exit_stack)
+        runner = TrialRunner(
+            built, registered, schedule, session, operator, trials=plan.trials, live=stream
+        )
+        view = _live(port, built, exit_stack, stream)
     except BaseException:
         exit_stack.close()
         raise
@@ -364,11 +378,21 @@ def _rig_file(rig: RigConfig | RigFile | str | Path | None, simulate: bool) -> R
     return rig.simulated() if simulate else rig
 
 
-def _live(port: int | None, rig: Rig, exit_stack: ExitStack) -> LiveView | None:
+def _grasp_state(classifier: GraspClassifier | None, exit_stack: ExitStack):
+    """The runner's live grasp state around `classifier`, closed with the session."""
+    if classifier is None:
+        return None
+    stream = LiveGraspState(classifier)
+    exit_stack.callback(stream.close)
+    return stream
+
+
+def _live(port: int | None, rig: Rig, exit_stack: ExitStack, stream=None) -> LiveView | None:
     """The session's live view, started, closed with the session; None when not asked."""
     if port is None:
         return None
-    view = LiveView(rig, port).start()
+    extra = (stream.channel(),) if stream is not None else ()
+    view = LiveView(rig, port, extra).start()
     exit_stack.callback(view.close)
     return view
 

@@ -7,6 +7,7 @@ and must return at once; the console only queues them for its own timer.
 from dataclasses import dataclass, field
 from typing import Literal
 
+from protocols.live import Decision
 from protocols.requests import CHOICES, Choice
 from protocols.results import TrialResult
 
@@ -44,6 +45,15 @@ class EventHappened:
     detail: dict[str, str | float | int | bool]
     recorded: bool
     latency_ms: float | None = None  # release: the request to the magnet command, wall time
+
+
+@dataclass(frozen=True)
+class GraspStateChanged:
+    """The online classifier decided on a new /board sample (`changed`: a new state)."""
+
+    trial: int
+    decision: Decision
+    changed: bool
 
 
 @dataclass(frozen=True)
@@ -96,6 +106,7 @@ Update = (
     PhaseChanged
     | TrialStarted
     | EventHappened
+    | GraspStateChanged
     | Notice
     | Prompt
     | Question

@@ -23,13 +23,20 @@ open_s = 0.1
 
 
 def quick_run(
-    out, protocol="pick", n=1, seed=3, realtime=True, interactive=True, text=None
+    out, protocol="pick", n=1, seed=3, realtime=True, interactive=True, text=None, classifier=None
 ) -> SessionRun:
     """A session of the quick rig, ready to run; `interactive`: a person at the console."""
     text = text or QUICK_TEXT
     rig = RigFile(parse_rig(text, "quick test rig"), "quick test rig", text)
     return start_session(
-        protocol, n, rig=rig, seed=seed, out=out, realtime=realtime, console=interactive
+        protocol,
+        n,
+        rig=rig,
+        seed=seed,
+        out=out,
+        realtime=realtime,
+        console=interactive,
+        classifier=classifier,
     )
 
 

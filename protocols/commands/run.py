@@ -9,6 +9,8 @@ the rig stopped and safe and says how to go on.
 import argparse
 import os
 import sys
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 from rich.console import Console
@@ -76,14 +78,43 @@ def _arguments(run: argparse.ArgumentParser) -> None:
         metavar="SESSION",
         help="continue SESSION's schedule from its first trial not completed",
     )
+    run.add_argument(
+        "--classifier",
+        type=Path,
+        metavar="MODEL",
+        help="classify every /board sample online with MODEL (a folder `rig analyze train` "
+        "wrote): /grasp_state in each trial file, a state strip in the console, and the "
+        "live state for protocols that react to it (pick-assist)",
+    )
 
 
-def _run(args: argparse.Namespace, console: Console) -> int:
+# what `--classifier MODEL` becomes: the composition root (rig_suite) supplies the loader,
+# since protocols never imports analysis
+ClassifierLoader = Callable[[Path], object]
+
+
+def _classifier(args: argparse.Namespace, load_classifier: ClassifierLoader | None):
+    if getattr(args, "classifier", None) is None:
+        return None
+    if load_classifier is None:
+        raise ConfigError(
+            "--classifier needs the analysis package's model loader, which the `rig` "
+            "command supplies; run it as `rig run`"
+        )
+    return load_classifier(args.classifier)
+
+
+def _run(
+    args: argparse.Namespace, console: Console, load_classifier: ClassifierLoader | None = None
+) -> int:
     from protocols.commands.execute import execute
 
     interactive = console_wanted(args)
+    classifier = _classifier(args, load_classifier)
+    if classifier is not None:
+        console.print(f"classifier: {classifier.name}, on every /board sample", markup=False)
     if args.resume is not None:
-        return _resume(args, console, interactive)
+        return _resume(args, console, interactive, classifier)
     if args.protocol is None or args.n is None:
         raise ConfigError(
             "--protocol and --n are needed to start a session (or --resume SESSION to continue one)"
@@ -131,18 +162,22 @@ def _run(args: argparse.Namespace, console: Console) -> int:
     if args.wire_sim:
         specimens = session_specimens(rig_file.config.simulated(), seed, args.n)
         with wire_simulators(rig_file.config, seed, specimens) as sims:
-            run = _start(start_session, args, rig_file, seed, interactive, wire=sims)
+            run = _start(
+                start_session, args, rig_file, seed, interactive, wire=sims, classifier=classifier
+            )
             console.print(f"session: {run.session.path}  seed {seed}", markup=False)
             _say_live(run, console)
             return execute(run, console, interactive)
-    run = _start(start_session, args, rig_file, seed, interactive)
+    run = _start(start_session, args, rig_file, seed, interactive, classifier=classifier)
     console.print(f"session: {run.session.path}  seed {seed}", markup=False)
     with run:
         _say_live(run, console)
         return execute(run, console, interactive)
 
 
-def _start(start_session, args, rig_file, seed: int, interactive: bool, wire=None):
+def _start(
+    start_session, args, rig_file, seed: int, interactive: bool, wire=None, classifier=None
+):
     from protocols.sessions import NeedsPersonError
 
     try:
@@ -156,6 +191,7 @@ def _start(start_session, args, rig_file, seed: int, interactive: bool, wire=Non
             console=interactive,
             wire=wire,
             live=args.live,
+            classifier=classifier,
         )
     except NeedsPersonError as e:
         raise ConfigError(
@@ -165,7 +201,9 @@ def _start(start_session, args, rig_file, seed: int, interactive: bool, wire=Non
         ) from None
 
 
-def _resume(args: argparse.Namespace, console: Console, interactive: bool) -> int:
+def _resume(
+    args: argparse.Namespace, console: Console, interactive: bool, classifier=None
+) -> int:
     from acquisition import open_session
     from protocols.commands.execute import execute
     from protocols.sessions import recorded_rig, resume_session, session_specimens
@@ -175,7 +213,11 @@ def _resume(args: argparse.Namespace, console: Console, interactive: bool) -> in
     if not args.wire_sim:
         realtime = args.realtime or None  # not asked: paced only for a person at the console
         with resume_session(
-            args.resume, realtime=realtime, console=interactive, live=args.live
+            args.resume,
+            realtime=realtime,
+            console=interactive,
+            live=args.live,
+            classifier=classifier,
         ) as run:
             return _go_on(run, console, interactive, execute)
     session = open_session(args.resume)
@@ -184,7 +226,7 @@ def _resume(args: argparse.Namespace, console: Console, interactive: bool) -> in
     specimens = session_specimens(config.simulated(), record.seed, record.n)
     with (
         wire_simulators(config, record.seed, specimens) as sims,
-        resume_session(args.resume, console=interactive, wire=sims) as run,
+        resume_session(args.resume, console=interactive, wire=sims, classifier=classifier) as run,
     ):
         return _go_on(run, console, interactive, execute)
 
@@ -286,10 +328,18 @@ def schedule_table(schedule, protocol: str):
     return table
 
 
-RUN = Command(
-    name="run",
-    help="run a protocol and record one MCAP file per trial",
-    description=DESCRIPTION,
-    arguments=_arguments,
-    run=_run,
-)
+def run_command(load_classifier: ClassifierLoader | None = None) -> Command:
+    """`rig run`, with the loader that turns `--classifier MODEL` into a classifier.
+
+    `rig_suite` passes `analysis.online.load_online`; without one, `--classifier` says so.
+    """
+    return Command(
+        name="run",
+        help="run a protocol and record one MCAP file per trial",
+        description=DESCRIPTION,
+        arguments=_arguments,
+        run=partial(_run, load_classifier=load_classifier),
+    )
+
+
+RUN = run_command()

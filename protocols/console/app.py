@@ -23,6 +23,7 @@ from protocols.console.live import TRACES, LiveTraces
 from protocols.console.plot import TracePlot
 from protocols.updates import (
     EventHappened,
+    GraspStateChanged,
     Notice,
     PhaseChanged,
     Prompt,
@@ -83,6 +84,7 @@ class OperatorConsole(App):
     .panel { width: 1fr; height: 100%; border: round $primary; padding: 0 1; }
     .trace { height: 3; }
     .trace-label { width: 22; }
+    #grasp { height: 1; }
     #prompt { height: 4; border: round $secondary; padding: 0 1; }
     #prompt.alert { border: heavy $error; }
     #buttons { height: 3; }
@@ -160,6 +162,10 @@ class OperatorConsole(App):
         self._detach = None
         self._prompt_text = None
         self._leaving = False
+        # the live grasp state (`rig run --classifier`): the last seconds of decisions
+        self.grasp_states: deque[str] = deque(maxlen=int(5 * board_rate))
+        self.grasp_now = None
+        self.grasp_changes: list[tuple[int, str]] = []  # (trial, new state)
         self._worker = threading.Thread(target=self._work, name="trial runner", daemon=True)
 
     # --- layout and lifecycle --------------------------------------------------------
@@ -175,6 +181,10 @@ class OperatorConsole(App):
                 with Horizontal(classes="trace"):
                     yield Static(id=f"label-{name}", classes="trace-label")
                     yield TracePlot(COLOURS[name], id=f"plot-{name}")
+            if self.runner.live is not None:
+                with Horizontal(classes="trace", id="grasp"):
+                    yield Static("grasp state", classes="trace-label")
+                    yield Static(id="grasp-strip")
         yield Static(id="prompt")
         with Horizontal(id="buttons"):
             variants = {"release": "error", "stop": "warning"}
@@ -198,6 +208,9 @@ class OperatorConsole(App):
         self._labels = {n: self.query_one(f"#label-{n}", Static) for n in TRACES}
         self._panels = {n: self.query_one(f"#{n}", Static) for n in ("trial", "streams", "session")}
         self._prompt_box = self.query_one("#prompt", Static)
+        self._strip = (
+            self.query_one("#grasp-strip", Static) if self.runner.live is not None else None
+        )
         self._detach = self.traces.attach(self.rig.streams)
         self.set_interval(1 / REDRAW_HZ, self._redraw)
         self._fit(self.size)
@@ -246,6 +259,16 @@ class OperatorConsole(App):
         snapshot = self.traces.snapshot()
         for name in TRACES:
             self._plots[name].show(snapshot[name])
+        if self._strip is not None:
+            self._strip.update(
+                panels.grasp_strip(
+                    list(self.grasp_states),
+                    max(10, self._strip.size.width - 40),
+                    self.grasp_now,
+                    self.runner.live.classifier.name,
+                ),
+                layout=False,
+            )
         # numbers and tables change slowly and cost more to draw than the traces: a few
         # times a second, or at once when the runner said something
         if changed or now - self._panels_at >= 1 / PANEL_HZ:
@@ -294,8 +317,16 @@ class OperatorConsole(App):
                     self.prompt = None
             case TrialStarted():
                 self.trial, self.prompt = update, None
+                self.grasp_states.clear()
+                self.grasp_now = None
             case EventHappened():
                 self._on_event(update)
+            case GraspStateChanged(trial=trial, decision=d, changed=changed):
+                self.grasp_states.append(d.state)
+                self.grasp_now = d
+                if changed:
+                    self.grasp_changes.append((trial, d.state))
+                    self.message = f"grasp state: {d.state} (p={d.probability:.2f})"
             case Notice(text=text, level=level):
                 self._say(text, level)
             case Prompt():
@@ -332,6 +363,12 @@ class OperatorConsole(App):
             case "mark":
                 where = "on /events" if u.recorded else "in the journal (no trial recording)"
                 self._say(f"note {where}: {detail['note']}")
+            case "corrective_action":
+                self._say(
+                    f"corrective action: {detail['action']} on {detail['state']} "
+                    f"({detail['latency_ms']} ms after the sample)",
+                    "warning",
+                )
             case "trial_aborted":
                 self._say(f"trial {u.trial} aborted: {detail['reason']}", "error")
 

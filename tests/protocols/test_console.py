@@ -339,3 +339,30 @@ def test_at_80_by_24_every_trace_and_label_is_on_screen(tmp_path):
         assert seen[f"label-{name}"], name
     for key, (_label, short) in OperatorConsole.BUTTONS.items():
         assert seen[key] and seen[f"{key} label"] == short, key
+
+
+def test_the_live_grasp_state_is_a_strip_under_the_traces_and_each_change_is_said(tmp_path):
+    from protocols.console import panels
+    from tests.protocols.test_live_grasp import Scripted
+
+    prepared = quick_run(
+        tmp_path, "pick-assist", n=1, seed=3, classifier=Scripted("slip", at=150, until=200)
+    )
+    seen = {}
+
+    async def scenario(app, pilot):
+        strip = app.query_one("#grasp-strip")
+        await until(lambda: app.grasp_now is not None)
+        await until(lambda: "S" in str(strip.render()))
+        seen["strip"] = str(strip.render())
+        await until(lambda: "corrective action: back_off on slip" in app.message)
+        await until(lambda: app.runner.results)
+
+    app = drive(prepared, scenario)
+    assert app.error is None
+    assert "slip p=0.90" in seen["strip"]
+    assert app.grasp_changes[:3] == [(1, "no_slip"), (1, "slip"), (1, "no_slip")]
+    # the strip's cells: oldest on the left, one per stretch, lettered by state
+    text = panels.grasp_strip(["no_slip"] * 6 + ["slip"] * 4, 5)
+    assert str(text) == "···SS"
+    assert str(panels.grasp_strip(["slip"], 3)) == "  S"
