@@ -98,7 +98,17 @@ def fft_features(
         view, first = window_view(periodic, groups, length)
         for s in range(0, len(rows), CHUNK):
             block = view[first[rows[s : s + CHUNK]]]  # (rows, columns, length)
-            mags = np.abs(np.fft.rfft(block, axis=-1)) / length
-            out[s : s + CHUNK, : p * bins] = mags.reshape(len(block), p * bins)
+            out[s : s + CHUNK, : p * bins] = window_magnitudes(block)
     out[:, p * bins :] = other[rows]
     return out
+
+
+def window_magnitudes(block: np.ndarray) -> np.ndarray:
+    """|rfft| / length of each window of `block` (rows, columns, length), one row each.
+
+    The one FFT feature code: training, offline prediction and the online classifier
+    (`analysis.online`) all call it.
+    """
+    length = block.shape[-1]
+    mags = np.abs(np.fft.rfft(block, axis=-1)) / length
+    return mags.reshape(len(block), -1)

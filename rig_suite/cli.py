@@ -18,15 +18,26 @@ from acquisition.commands import COMMANDS as ACQUISITION_COMMANDS
 from analysis.commands import COMMANDS as ANALYSIS_COMMANDS
 from datasets.commands import COMMANDS as DATASETS_COMMANDS
 from protocols.commands import COMMANDS as PROTOCOLS_COMMANDS
+from protocols.commands.run import run_command
 from rig.commandline import Command
 from rig.commands import COMMANDS as RIG_COMMANDS
 from rig.errors import OutputExistsError, RigError
 
 EXIT_USAGE = 2
 EXIT_FAULT = 1
-# in the order `rig --help` lists them: what a session goes through
+
+
+def _load_classifier(folder):
+    """`rig run --classifier MODEL`: analysis's online classifier, for protocols' runner."""
+    from analysis.online import load_online
+
+    return load_online(folder)
+
+
+# in the order `rig --help` lists them: what a session goes through; `rig run` gets the
+# classifier loader here, the one place that may join protocols and analysis
 COMMANDS: tuple[Command, ...] = (
-    *PROTOCOLS_COMMANDS,
+    *(run_command(_load_classifier) if c.name == "run" else c for c in PROTOCOLS_COMMANDS),
     *ACQUISITION_COMMANDS,
     *RIG_COMMANDS,
     *DATASETS_COMMANDS,

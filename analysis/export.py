@@ -1,0 +1,85 @@
+"""The random forest exported to ONNX, for one-sample inference fast enough to act on.
+
+scikit-learn's `predict_proba` on one row costs milliseconds (it dispatches over 100
+trees in Python); onnxruntime's tree-ensemble kernel walks the same trees in C++ in tens
+of microseconds (`bench/bench_online.py`, `docs/benchmarks.md`). skl2onnx writes the
+forest's trees as an `ai.onnx.ml` TreeEnsembleClassifier.
+
+**Identical decisions.** scikit-learn compares a float32 input with float64 thresholds;
+ONNX stores thresholds as float32. Rounding a threshold to the nearest float32 could
+move it past an input that sits exactly on a float32 value (the ADC counts do), so
+before converting, every threshold is replaced by the largest float32 not above it:
+for any float32 `x`, `x <= t` exactly when `x <= that float32`, so every tree takes
+the same branch as scikit-learn's. The leaf probabilities are summed in float32, so the
+class probabilities agree within 1e-6 (the tests check both on a test split); where
+the two most likely classes lie closer than `TIE` in ONNX's sums, the sample is decided
+by scikit-learn itself, so a near-tie is broken exactly as scikit-learn breaks it.
+"""
+
+import copy
+
+import numpy as np
+
+from analysis.errors import AnalysisError
+
+TIE = 1e-5  # top-two gap below which scikit-learn decides (ONNX sums agree within 1e-6)
+
+
+def float32_floor_thresholds(forest):
+    """A copy of `forest` whose split thresholds are float32 values deciding identically."""
+    out = copy.deepcopy(forest)
+    for tree in out.estimators_:
+        t = tree.tree_.threshold  # a view of the tree's node array: writes go into the tree
+        t32 = t.astype(np.float32)
+        above = t32.astype(np.float64) > t
+        t32[above] = np.nextafter(t32[above], np.float32(-np.inf))
+        t[:] = t32.astype(np.float64)
+        if not np.array_equal(tree.tree_.threshold, t32.astype(np.float64)):
+            raise AnalysisError("could not rewrite the forest's thresholds for its ONNX export")
+    return out
+
+
+def forest_to_onnx(forest, n_features: int) -> bytes:
+    """The forest as an ONNX model (input `X`: float32 rows; outputs label, probabilities)."""
+    from skl2onnx import to_onnx
+
+    exact = float32_floor_thresholds(forest)
+    sample = np.zeros((1, n_features), dtype=np.float32)
+    onx = to_onnx(exact, sample, options={id(exact): {"zipmap": False}})
+    return onx.SerializeToString()
+
+
+class OnnxForest:
+    """One-row inference with onnxruntime, the classes and tie-breaks of scikit-learn's."""
+
+    def __init__(self, forest, n_features: int, model: bytes | None = None) -> None:
+        import onnxruntime as ort
+
+        self.forest = forest
+        self.classes = np.asarray(forest.classes_)
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = 1  # one row: threads cost more than they save
+        options.inter_op_num_threads = 1
+        self.session = ort.InferenceSession(
+            model or forest_to_onnx(forest, n_features),
+            options,
+            providers=["CPUExecutionProvider"],
+        )
+        self._input = self.session.get_inputs()[0].name
+        self._outputs = [o.name for o in self.session.get_outputs()]
+        self.ties = 0  # samples decided by scikit-learn because ONNX saw a near-tie
+
+    def predict_proba(self, X: np.ndarray) -> np.ndarray:
+        """Class probabilities of float32 rows, columns in `classes` order."""
+        return self.session.run(self._outputs[1:2], {self._input: X})[0]
+
+    def decide(self, X: np.ndarray) -> tuple[int, np.ndarray]:
+        """(index into `classes`, probabilities) of one float32 row."""
+        p = self.predict_proba(X)[0]
+        if len(p) > 1:
+            top = np.partition(p, -2)[-2:]
+            if top[1] - top[0] < TIE:  # a near-tie: scikit-learn's own argmax decides
+                self.ties += 1
+                exact = self.forest.predict_proba(X)[0]
+                return int(np.argmax(exact)), p
+        return int(np.argmax(p)), p
