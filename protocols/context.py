@@ -61,6 +61,11 @@ class TrialContext:
         """The operator seats the tomato, its string on the protocol's mount (magnet held)."""
         self._runner.seat(self.trial)
 
+    def teach(self) -> None:
+        """The operator brings the gripper to a fruit on a plant (free-drive) and confirms;
+        from then on the trial's pull starts there (checked against the workspace first)."""
+        self.trial = self._runner.teach(self.trial)
+
     @contextmanager
     def recording(self) -> Iterator[None]:
         """Record the trial's file: every stream, /events, and the outcome when it ends.

@@ -23,6 +23,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 
 from acquisition import Session
 from protocols.context import StopRequested, TrialContext
@@ -62,9 +63,10 @@ from protocols.updates import (
     Update,
 )
 from rig.assembly import Rig
-from rig.errors import RigError
+from rig.errors import LimitError, RigError
+from rig.safety import motion_check
 from rig.samples import Event, Sample
-from trajectories import Pose, Trajectory, plan_line
+from trajectories import Pose, Trajectory, plan_line, pull_target
 
 TICK_NS = 10_000_000
 IDLE_POLL_S = 0.05  # how often a runner on unpaced virtual time looks for a person's answer
@@ -309,11 +311,53 @@ class TrialRunner(RunnerRequests):
         """The operator seats the tomato; the magnet holds whatever hangs from it."""
         self.set_phase("seating")
         self.operator.seat(trial.index, self.spec.mount, lambda: self._confirm_seated(trial))
-        self.rig.magnet.engage()
+        if self.spec.mount != "plant":  # a fruit on a plant hangs from no string
+            self.rig.magnet.engage()
 
-    def _confirm_seated(self, trial: ScheduledTrial) -> None:
+    def teach(self, trial: ScheduledTrial) -> ScheduledTrial:
+        """The operator brings the gripper to a fruit on the plant and confirms (the arm in
+        free-drive meanwhile); returns the trial with its drawn pull planned from that pose.
+
+        The pull and the line home from its end are checked against the workspace box and
+        speed caps before anything moves; a pose that fails is taught again where someone
+        answers, else it raises (LimitError). No string, no magnet.
+        """
+        cfg = self.rig.config
+        check = motion_check(cfg.workspace.to_workspace())
+        home, arm = cfg.motion.home.to_pose(), self.rig.arm
+        while True:
+            self.set_phase("teaching")
+            arm.free_drive(True)
+            try:
+                self.operator.seat(
+                    trial.index, "plant", lambda: self._confirm_seated(trial, "teach")
+                )
+            finally:
+                arm.free_drive(False)
+            pose = arm.pose()
+            target = pull_target(pose, trial.pull)
+            pull = plan_line(pose, target, trial.pull.speed_mm_s, trial.pull.acceleration_mm_s2)
+            back = plan_line(
+                target, home, cfg.motion.return_speed_mm_s, cfg.motion.return_acceleration_mm_s2
+            )
+            try:
+                check(pull)
+                check(back)
+            except LimitError as e:
+                where = ", ".join(f"{v:.1f}" for v in pose.as_list()[:3])
+                problem = f"the pull from the pose taught for trial {trial.index} ({where} mm)"
+                if not self.interactive:
+                    raise LimitError(f"{problem}: {e}") from None
+                self._say(f"{problem}: {e}; bring the gripper to a fruit again", "warning")
+                continue
+            self.session.journal.append(
+                "taught", trial=trial.index, pose=pose.as_list(), target=target.as_list()
+            )
+            return replace(trial, pull_trajectory=pull, return_trajectory=back)
+
+    def _confirm_seated(self, trial: ScheduledTrial, kind="seat") -> None:
         self._seated = False
-        self._notify(Prompt("seat", trial.index, self._specimen_id))
+        self._notify(Prompt(kind, trial.index, self._specimen_id))
         self._idle_until(lambda: self._seated)
         self.session.journal.append("seated", trial=trial.index, specimen_id=self._specimen_id)
 

@@ -48,6 +48,7 @@ __all__ = [
     "WireSimulators",
     "new_seed",
     "plan_session",
+    "protocol_rig",
     "recorded_rig",
     "recover_session",
     "resume_session",
@@ -146,9 +147,9 @@ def plan_session(
     simulate: bool = False,
 ) -> Schedule:
     """Draw and check a session's schedule without building anything (a dry run)."""
-    config = _rig_file(rig, simulate).config
-    seed = _seed(seed)
     spec = get_protocol(protocol)
+    config = protocol_rig(_rig_file(rig, simulate), spec.spec).config
+    seed = _seed(seed)
     return build_schedule(config, spec.name, _count(n), seed, _specimen_records(config, seed, n))
 
 
@@ -193,7 +194,7 @@ def start_session(
     n, seed = _count(n), _seed(seed)
     port = live_port(live)
     registered = get_protocol(protocol)
-    rig_file = _rig_file(rig, simulate)
+    rig_file = protocol_rig(_rig_file(rig, simulate), registered.spec)
     config, hardware, person = rig_file.config, None, None
     specimens = session_specimens(config, seed, n)
     if wire is not None:
@@ -361,6 +362,16 @@ def session_specimens(config: RigConfig, seed: int, n: int) -> list[Any] | None:
 
 
 # --- helpers ---------------------------------------------------------------------------
+
+
+def protocol_rig(rig_file: RigFile, spec) -> RigFile:
+    """The rig file as a protocol runs it: a `plant` protocol on a simulated rig runs on
+    the plant world (`[sim] mount = "plant"`), whatever the file's own mount."""
+    config = rig_file.config
+    if spec.mount != "plant" or config.sim.mount == "plant":
+        return rig_file
+    sim = config.sim.model_copy(update={"mount": "plant"})
+    return replace(rig_file, config=config.model_copy(update={"sim": sim}))
 
 
 def _with_truth(rig: Rig, wire: WireSimulators | None) -> Rig:

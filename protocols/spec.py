@@ -14,8 +14,9 @@ if TYPE_CHECKING:
     from protocols.context import TrialContext
 
 # where the person ties the string each trial: a fixed point on the stand, or the
-# electromagnetic quick release that the operator (or the plan) fires
-Mount = Literal["fixed_point", "magnet"]
+# electromagnetic quick release that the operator (or the plan) fires; `plant`: no string
+# and no magnet, a fruit on a plant that the operator brings the gripper to
+Mount = Literal["fixed_point", "magnet", "plant"]
 Plan = Callable[["TrialContext"], None]
 
 
@@ -27,7 +28,8 @@ class TrialSpec:
         name: what `rig run --protocol` takes and `session.json` records.
         summary: one line for `rig protocols`.
         plan: runs one trial (`TrialContext` offers every step it may take).
-        mount: where the string is tied; only a protocol on the `magnet` has a release.
+        mount: where the string is tied; only a protocol on the `magnet` has a release;
+            `plant`: a fruit on a plant (on the simulated rig, the plant world).
         operator_steps: what a person does at the real rig each trial; a protocol that
             lists any refuses to run headless on the real rig.
     """

@@ -68,7 +68,7 @@ class Notice:
 class Prompt:
     """The runner waits for a person to do `kind` (seat the tomato) and confirm."""
 
-    kind: Literal["seat"]
+    kind: Literal["seat", "teach"]
     trial: int
     specimen_id: str = ""
 

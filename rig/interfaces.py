@@ -107,6 +107,9 @@ class Arm(Stream, Protocol):
 
     def pose(self) -> Pose: ...
 
+    def free_drive(self, on: bool) -> None:
+        """Manual mode on (the operator moves the arm by hand) or off (ready to move)."""
+
 
 @runtime_checkable
 class DigitalOutput(Device, Protocol):

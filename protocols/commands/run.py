@@ -127,7 +127,13 @@ def _run(
         raise ConfigError("--sim and --wire-sim are two different simulations: give one")
     from acquisition.session import check_sessions_folder
     from protocols.registry import get_protocol
-    from protocols.sessions import new_seed, plan_session, session_specimens, start_session
+    from protocols.sessions import (
+        new_seed,
+        plan_session,
+        protocol_rig,
+        session_specimens,
+        start_session,
+    )
     from rig.config import BUILTIN_SIM_RIG, read_rig
     from rig.factory import wire_simulators
 
@@ -137,7 +143,8 @@ def _run(
     if args.sim:
         rig_file = rig_file.simulated()
     seed = args.seed if args.seed is not None else new_seed()
-    get_protocol(args.protocol)  # an unknown protocol is one line before anything starts
+    # an unknown protocol is one line before anything starts
+    rig_file = protocol_rig(rig_file, get_protocol(args.protocol).spec)
     if args.wire_sim:
         limits = (
             "the built-in simulated rig's limits"

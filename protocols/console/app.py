@@ -387,6 +387,11 @@ class OperatorConsole(App):
                 f"[b]a[/] re-run trial {k} (a new file)   [b]g[/] go on with the next trial   "
                 "[b]e[/] end the session (resume it later with rig run --resume)"
             )
+        elif self.prompt is not None and self.prompt.kind == "teach":
+            text = (
+                f"[b]Trial {self.prompt.trial}: bring the open gripper to a fruit on the "
+                "plant[/] (the arm is in free-drive: move it by hand), then press [b]Enter[/]"
+            )
         elif self.prompt is not None:
             tomato = escape(self.prompt.specimen_id) or "none declared (t)"
             text = (

@@ -220,6 +220,21 @@ class XArm(ThreadedDevice[ReportSocket]):
                 hint="press the E-stop now; then check the link and reconnect",
             )
 
+    def free_drive(self, on: bool) -> None:
+        """Manual mode (set_mode(2), set_state(0)): the controller holds the arm against
+        gravity and the operator moves it by hand; off, position mode (set_mode(0)) and
+        ready to move again. Never while a motion of ours runs."""
+        api = self._require()
+        with self._lock:
+            if on and self._motion is not None:
+                raise RigError("the xArm is moving: stop it before free-drive")
+        if on:
+            sdk.call("set_mode(2) (manual mode)", api.set_mode, 2)
+            sdk.call("set_state(0)", api.set_state, 0)
+        else:
+            sdk.call("set_mode(0) (position mode)", api.set_mode, 0)
+            self._make_ready(api)
+
     def pose(self) -> Pose:
         """The measured TCP pose from the latest report (mm, degrees)."""
         self._require()

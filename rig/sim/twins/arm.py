@@ -40,6 +40,11 @@ class SimArm(SimStream):
     def pose(self) -> Pose:
         return self.world.pose
 
+    def free_drive(self, on: bool) -> None:
+        """Nothing to release: the simulated operator seats the fruit at the gripper."""
+        if on:
+            self.world.stop_motion()
+
     def measure(self, t_ns: int) -> ArmState:
         w = self.world
         state = "moving" if w.arm_moving else ("stopped" if w.arm_stopped else "ready")

@@ -257,6 +257,13 @@ class FakeController:
             self.ready_since = now
         return b""
 
+    def guide(self, pose: tuple) -> None:
+        """An operator moves the arm by hand to `pose` (mm, degrees): manual mode only."""
+        with self.lock:
+            if self.mode != 2:
+                raise RuntimeError(f"the arm is in mode {self.mode}, not manual mode (2)")
+            self.rest = tuple(pose[:3]) + tuple(math.radians(a) for a in pose[3:])
+
     def _set_mode(self, p: bytes) -> bytes:
         self.halt(self.clock(), stopped=False)
         self.mode = p[0]

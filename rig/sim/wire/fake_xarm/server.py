@@ -96,6 +96,10 @@ class FakeXArm:
         self._spawn(self._motion_loop, "motion")
         return self
 
+    def guide(self, pose) -> None:
+        """Move the arm by hand to `pose` (mm, degrees), as an operator in manual mode."""
+        self.controller.guide(tuple(pose))
+
     def stop(self) -> None:
         """Close every socket and join every thread; re-raise what the `on_pose` hook raised."""
         self._running.clear()
