@@ -287,7 +287,7 @@ class CorrectionConfig(_Section):
     pause_s: float = Field(0.3, ge=0, le=5, description="hold the arm still, s")
     slow_factor: float = Field(0.5, gt=0, le=1, description="pull speed after a slip / drawn")
     raise_grip_fraction: float = Field(
-        1.0, gt=0, le=1, description="regulator setting on slip, fraction of full supply"
+        1.3, gt=0, le=3, description="regulator setting on slip, fraction of working pressure"
     )
     max_corrections: int = Field(3, ge=0, description="slips acted on per trial")
     min_probability: float = Field(

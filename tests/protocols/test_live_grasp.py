@@ -139,3 +139,25 @@ def test_a_lagging_classifier_never_holds_up_the_runner_and_its_drops_are_counte
     assert int(outcome["classifier_late"]) >= 1
     assert "dropped" in outcome["qa_notes"] and "lagged" in outcome["qa_notes"]
     assert not _events(files[0], "corrective_action")
+
+
+def test_raise_grip_sets_the_regulator_on_a_slip_and_the_stop_after_the_trial_resets_it(
+    tmp_path,
+):
+    rig = _ideal()
+    correction = rig.config.correction.model_copy(
+        update={"actions": ("raise_grip", "pause"), "raise_grip_fraction": 1.4, "pause_s": 0.1}
+    )
+    rig = RigFile(rig.config.model_copy(update={"correction": correction}), rig.source, rig.text)
+    run = start_session(
+        "pick-assist", 1, rig=rig, seed=4, out=tmp_path, classifier=Scripted("slip", 300, 330)
+    )
+    settings = []
+    regulator = run.rig.pressure
+    real = regulator.set_fraction
+    regulator.set_fraction = lambda f: (settings.append(f), real(f))
+    results = run.run()
+    actions = _events(Path(run.session.path) / results[0].file, "corrective_action")
+    assert [a["detail"]["action"] for a in actions] == ["raise_grip", "pause"]
+    assert actions[0]["detail"]["fraction"] == 1.4
+    assert settings[0] == 1.4 and settings[-1] == 1.0  # the safe setting on the way out
