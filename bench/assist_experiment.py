@@ -78,12 +78,15 @@ def trial_rows(session: Path) -> list[dict]:
         t = open_trial(f)
         truth = [(m.log_time_ns, m.data["state"]) for m in t.messages("/sim/truth")]
         states = dict(truth)
-        pull_ns, acted = None, {}
+        pull_ns, acted, stops = None, {}, []
         for m in t.messages("/events"):
             kind = m.data["kind"]
             if kind == "pull_started" and pull_ns is None:
                 pull_ns = m.log_time_ns
             detail = m.data.get("detail", {})
+            if kind == "corrective_action" and detail.get("action") == "stop":
+                at = detail["sample_time_ns"]
+                stops.append((detail["state"], states.get(at) or _nearest(truth, at)))
             if kind == "corrective_action" and detail.get("state") == "slip":
                 # the actions of one correction share the decision they were taken on
                 at = detail["sample_time_ns"]
@@ -101,6 +104,8 @@ def trial_rows(session: Path) -> list[dict]:
                 "time_to_pick_s": (picked - pull_ns) / 1e9 if picked and pull_ns else None,
                 "corrections": corrections,
                 "false_corrections": false,
+                "stops": len(stops),
+                "false_stops": sum(1 for decided, true in stops if decided != true),
                 "classifier_faults": int(outcome.get("classifier_faults", 0) or 0),
                 "classifier_dropped": int(outcome.get("classifier_dropped", 0) or 0),
             }
@@ -152,6 +157,8 @@ def compare(pick: list[dict], assist: list[dict], rng) -> dict:
     def times(rows):
         return [r["time_to_pick_s"] for r in rows if r["success"] and r["time_to_pick_s"]]
 
+    stops = sum(a.get("stops", 0) for _, a in pairs)
+    false_stops = sum(a.get("false_stops", 0) for _, a in pairs)
     corrections = sum(a["corrections"] for _, a in pairs)
     false = sum(a["false_corrections"] for _, a in pairs)
     return {
@@ -174,6 +181,8 @@ def compare(pick: list[dict], assist: list[dict], rng) -> dict:
         "corrections": corrections,
         "false_corrections": false,
         "trials_corrected": sum(1 for _, a in pairs if a["corrections"]),
+        "stops": stops,
+        "false_stops": false_stops,
         "classifier_faults": sum(a["classifier_faults"] for _, a in pairs),
         "classifier_dropped": sum(a["classifier_dropped"] for _, a in pairs),
     }
@@ -208,6 +217,98 @@ def figure(results: dict) -> None:
     fig.tight_layout()
     FIGURE.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(FIGURE)
+
+
+def report(results: dict) -> str:
+    """docs/closed-loop.md: what was measured, how, and what it shows."""
+
+    def pct(x):
+        return f"{100 * x:.1f} %"
+
+    def ci(c):
+        return f"[{100 * c[0]:.1f}, {100 * c[1]:.1f}] %"
+
+    lines = [
+        "# Correcting slips in the loop: `pick-assist` against `pick`",
+        "",
+        "Measured on the simulated rig (the realistic world), never on the real one.",
+        f"Made by `{results['command']}`",
+        f"(model `{results['model']}`, seed {results['seed']}, {results['n']} trials an arm",
+        "and a world); rerun it with another `--seed` to check it on trials not shown here.",
+        "",
+        "Each world records `pick` and `pick-assist --classifier MODEL` from the same",
+        "session seed: trial k of both arms has the same drawn pull, tomato, simulated",
+        "operator (who fires the release when the tension is high) and, on the plant",
+        "world, plant. *lab*: the built-in simulated rig, the string on the release",
+        "magnet; *plant*: `rig/rigs/sim-plant.toml`, a fruit on a plant. The camera runs",
+        "at 320×240 (the classifier reads only the /board sensors). The corrections are",
+        "the built-in rig's `[correction]` defaults: back off 3 mm along the pull, then",
+        "pull on at half the drawn speed, at most 3 per trial, on a slip decision at",
+        "least 0.6 sure about a sample at most 100 ms old. `/sim/truth` judges every",
+        "trial; the classifier never sees it.",
+        "",
+        "![first-attempt success with Wilson 95 % intervals](images/closed-loop.png)",
+        "",
+        "| | " + " | ".join(results["worlds"]) + " |",
+        "|---|" + "---|" * len(results["worlds"]),
+    ]
+    w = results["worlds"]
+
+    def row(name, f):
+        lines.append(f"| {name} | " + " | ".join(f(w[k]) for k in w) + " |")
+
+    row("paired trials", lambda r: str(r["pairs"]))
+    row("`pick` first-attempt success", lambda r: f"{pct(r['pick_rate'])} {ci(r['pick_ci'])}")
+    row(
+        "`pick-assist` first-attempt success",
+        lambda r: f"{pct(r['assist_rate'])} {ci(r['assist_ci'])}",
+    )
+    row(
+        "difference (bootstrap 95 %)",
+        lambda r: f"{100 * r['difference']:+.1f} pts {ci(r['difference_ci'])}",
+    )
+    row(
+        "discordant pairs (assist only / pick only)",
+        lambda r: f"{r['discordant_assist_only']} / {r['discordant_pick_only']}",
+    )
+    row("exact McNemar p", lambda r: f"{r['mcnemar_p']:.3g}")
+    row(
+        "`pick` trials that slipped and failed / rescued by `pick-assist`",
+        lambda r: f"{r['pick_slipped_and_failed']} / {r['rescued']}",
+    )
+    row(
+        "time to a successful pick, median s (`pick` / `pick-assist`)",
+        lambda r: (
+            f"{r['pick_time_to_pick_s'].get('median', float('nan')):.2f} / "
+            f"{r['assist_time_to_pick_s'].get('median', float('nan')):.2f}"
+        ),
+    )
+    row(
+        "corrections (trials corrected)",
+        lambda r: f"{r['corrections']} ({r['trials_corrected']})",
+    )
+    row(
+        "false corrections (the sample was not truly slip)",
+        lambda r: f"{r['false_corrections']}"
+        + (f" ({pct(r['false_corrections'] / r['corrections'])})" if r["corrections"] else ""),
+    )
+    row(
+        "pulls stopped on a pick / failed-grasp decision (of them, not truly that state)",
+        lambda r: f"{r['stops']} ({r['false_stops']})",
+    )
+    row(
+        "classifier faults / dropped samples",
+        lambda r: f"{r['classifier_faults']} / {r['classifier_dropped']}",
+    )
+    lines += [
+        "",
+        "*Rescued*: a pair whose `pick` trial slipped (true state) and failed while its",
+        "`pick-assist` trial succeeded. *Time to a successful pick*: from `pull_started`",
+        "to the first true `successful_pick` sample. *Discordant pairs*: the pairs where",
+        "only one arm succeeded; McNemar's exact test is the two-sided binomial on them.",
+        "",
+    ]
+    return "\n".join(lines) + "\n"
 
 
 def main() -> None:
@@ -263,6 +364,7 @@ def main() -> None:
         RESULTS.parent.mkdir(parents=True, exist_ok=True)
         RESULTS.write_text(json.dumps(results, indent=1, default=float) + "\n")
     figure(results)
+    REPORT.write_text(report(results) + results.get("reading", ""))
     print(json.dumps(results["worlds"], indent=1, default=float))
 
 
