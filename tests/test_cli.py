@@ -41,7 +41,7 @@ def test_run_on_the_builtin_sim_says_so_first_and_ends_with_the_summary(tmp_path
     [
         (
             ["--protocol", "grasp", "--n", "3"],
-            "unknown protocol 'grasp'; known protocols: pick, slip",
+            "unknown protocol 'grasp'; known protocols: pick, pick-assist, plant, slip",
         ),
         (["--protocol", "slip", "--n", "0"], "--n must be at least 1"),
         (["--protocol", "slip", "--n", "3", "--rig", "missing.toml"], "cannot read rig file"),
@@ -198,7 +198,7 @@ def test_inspect_prints_rates_per_topic(tmp_path, capsys):
 def test_check_reports_every_device_of_the_simulated_rig(capsys):
     assert main(["check"]) == 0
     out = capsys.readouterr().out
-    for device in ("arm", "valve", "magnet", "board", "loadcell", "camera"):
+    for device in ("arm", "valve", "magnet", "board", "loadcell", "camera", "pressure"):
         assert any(
             line.split("│")[1].strip() == device for line in out.splitlines() if line.count("│") > 3
         )

@@ -18,6 +18,8 @@ HINTS = {
     "board": "is the Arduino plugged in (ls /dev/serial/by-id), is another program using it?",
     "loadcell": "is the amplifier powered and on the port the rig file names?",
     "camera": "is the camera plugged in (v4l2-ctl --list-devices), is another program using it?",
+    "pressure": "the pressure regulator is wired to the arm controller's analogue output: "
+    "check the arm first, then its supply",
 }
 LISTEN_S = 1.0
 
@@ -63,6 +65,8 @@ def _check(rig, config, console: Console) -> int:
         "loadcell": config.loadcell.kind,
         "camera": config.camera.kind,
     }
+    if config.outputs.pressure is not None:
+        kinds["pressure"] = config.outputs.pressure.kind
     failed = 0
     connected = []
     for name, device in rig.devices().items():

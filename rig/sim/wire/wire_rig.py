@@ -67,7 +67,7 @@ class _DrivenSource:
 
     def __call__(self, t_ns: int):
         rig, world = self.rig, self.rig.world
-        outputs = rig.fake.cgpio_outputs
+        outputs, analog = rig.fake.outputs if self._pressure else (rig.fake.cgpio_outputs, None)
         with rig.lock:
             valve, magnet = bool(outputs[VALVE_PIN]), bool(outputs[MAGNET_PIN])
             if valve != self._valve:
@@ -76,7 +76,7 @@ class _DrivenSource:
                 self._magnet = magnet
                 world.set_magnet(magnet)
             if self._pressure:  # the regulator on AO0 sets the valve's pressure
-                volts = rig.fake.analog_outputs[PRESSURE_PIN]
+                volts = analog[PRESSURE_PIN]
                 world.pressure_setting = volts / PRESSURE_VOLTS if valve else 1.0
             world.advance_following(t_ns, rig.fake.position)
             for truth in rig.truths:  # t_ns counts from the board's origin on the host clock

@@ -183,6 +183,13 @@ class FakeXArm:
     cgpio_outputs = property(lambda self: list(self._read("cgpio")))
     tgpio_outputs = property(lambda self: list(self._read("tgpio")))
     analog_outputs = property(lambda self: list(self._read("analog")), doc="AO0, AO1 in volts")
+
+    @property
+    def outputs(self) -> tuple[list[int], list[float]]:
+        """The digital (CO/DO) and analogue (AO) outputs, read together under one lock."""
+        with self.controller.lock:
+            self.controller.advance(time.monotonic())
+            return list(self.controller.cgpio), list(self.controller.analog)
     gpio_writes = property(lambda self: list(self._read("gpio_writes")))
     registers = property(lambda self: list(self._read("registers")), doc="every register requested")
     moves = property(lambda self: list(self._read("moves")))
