@@ -207,6 +207,7 @@ def figure(results: dict) -> None:
         rates = [results["worlds"][w][f"{arm}_rate"] for w in results["worlds"]]
         cis = [results["worlds"][w][f"{arm}_ci"] for w in results["worlds"]]
         err = np.array([[r - lo, hi - r] for r, (lo, hi) in zip(rates, cis, strict=True)]).T
+        err = np.clip(err, 0, None)  # Wilson bounds at 0 or 1 round a hair past the rate
         label = "pick" if arm == "pick" else "pick-assist"
         ax.bar(x + (j - 0.5) * 0.38, rates, 0.36, yerr=err, capsize=4, label=label)
     ax.set_xticks(x, [f"{w} ({results['worlds'][w]['pairs']} pairs)" for w in results["worlds"]])
@@ -217,6 +218,15 @@ def figure(results: dict) -> None:
     fig.tight_layout()
     FIGURE.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(FIGURE)
+
+
+def _recording_command(results: dict) -> str:
+    """The command that recorded the sessions (an `--analyse` run only read them)."""
+    words = results["command"].split()
+    if "--analyse" in words:
+        i = words.index("--analyse")
+        words[i : i + 2] = ["--out", words[i + 1]]
+    return " ".join(["python", *words]) if not words[0].startswith("python") else " ".join(words)
 
 
 def report(results: dict) -> str:
@@ -232,7 +242,7 @@ def report(results: dict) -> str:
         "# Correcting slips in the loop: `pick-assist` against `pick`",
         "",
         "Measured on the simulated rig (the realistic world), never on the real one.",
-        f"Made by `{results['command']}`",
+        f"Made by `{_recording_command(results)}`",
         f"(model `{results['model']}`, seed {results['seed']}, {results['n']} trials an arm",
         "and a world); rerun it with another `--seed` to check it on trials not shown here.",
         "",
