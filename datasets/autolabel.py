@@ -22,8 +22,12 @@ every threshold is a field of `AutoLabelConfig` (CLI flags or a TOML/JSON file):
    carried, a fallback: IR below `ir_empty_fraction` (0.1) of its level before the pull
    and tactile below `tactile_empty_counts` (20) for `empty_hold_s`. With no
    `release_fired` at all (a plant: the pedicel breaks, nobody releases) a drop after
-   which the tactile FSR (or, if it had faded, the IR) keeps `held_fraction` (0.6) of
-   its level over `held_window_s` (0.2 s) is a separation: the fruit stayed.
+   which the tactile FSR (or, if it read nothing at the start, the IR) keeps
+   `held_fraction` (0.6) of its level in the `held_window_s` (0.2 s) before the pull is
+   a separation: the fruit stayed. The level before the pull, not the one just before
+   the drop: a fruit sliding out has already taken most of the tactile reading with it,
+   and the IR never reads zero without a fruit (ambient light and the cover's own
+   reflection leave 25–50 counts), so a fraction of what is left proves nothing.
 4. **Slip** (the fruit's skin sliding on the pads; the simulator's truth calls it slip
    above 0.5 mm/s): the fruit moves away from the palm, so the IR reflectance falls,
    and falls fast *for its level* (the IR falls about as 1/d² with the fruit's
@@ -57,7 +61,7 @@ from datasets.errors import DatasetError
 from datasets.labels import AUTO, TrialLabels
 from datasets.trialdata import TrialData
 
-METHOD = "force-events-ir-v2"
+METHOD = "force-events-ir-v3"  # v3: a plant separation judged against the level before the pull
 
 
 @dataclass(frozen=True)
@@ -148,7 +152,7 @@ def propose(
     elif (
         failure is not None
         and not trial.event_times("release_fired")
-        and _still_held(t, failure, ir, tactile, cfg)
+        and _still_held(t, failure, span_start, ir, tactile, cfg)
     ):
         separation, failure = failure, None  # a plant let go: the fruit stayed
     end = separation if separation is not None else failure
@@ -167,20 +171,21 @@ def propose(
     )
 
 
-def _still_held(t, drop_ns: int, ir, tactile, cfg) -> bool:
+def _still_held(t, drop_ns: int, pull_ns: int, ir, tactile, cfg) -> bool:
     """Whether the fruit stayed in the fingers when the load cell fell to empty.
 
     With no release on `/events` (a plant, whose pedicel broke) a drop is a separation
-    if the tactile FSR (or, when it had already faded, the IR) keeps at least
-    `held_fraction` of its level in the `held_window_s` before the drop over the same
-    time after it; a fruit that left the fingers takes both with it."""
+    if the tactile FSR (or, when it read nothing before the pull, the IR) keeps at least
+    `held_fraction` of its level in the `held_window_s` before the pull over the same
+    time after the drop; a fruit that left the fingers takes both with it."""
     if ir is None or tactile is None:
         return False
     i = int(np.searchsorted(t, drop_ns, side="left"))
+    i_pull = int(np.searchsorted(t, pull_ns, side="left"))
     n = max(1, int(round(cfg.held_window_s * _rate(t))))
-    if i < n or i + 2 * n > len(t):
+    if i + 2 * n > len(t):
         return False
-    before = slice(i - n, i)
+    before = slice(max(0, i_pull - n), max(1, i_pull))
     after = slice(i + n, i + 2 * n)  # past the drop's own ringing
     for x, floor in ((tactile, cfg.tactile_empty_counts), (ir, cfg.ir_floor_counts)):
         level = float(np.median(x[before]))

@@ -264,3 +264,21 @@ def test_the_labeller_agrees_with_the_truth_on_a_realistic_mixed_session(tmp_pat
     assert {s.true_outcome for s in scores.trials} == {"failed_grasp", "successful_pick"}
     assert scores.outcome_mismatches == 0
     assert scores.agreement >= 0.95
+
+
+def test_a_fruit_that_slid_out_of_the_pads_before_the_load_cell_fell_is_a_failed_grasp(tmp_path):
+    """Seed 9202's fifth trial, on a fixed point: the fruit slides until the tactile FSR
+    reads nothing, then the load cell falls. The IR still reads 40-odd counts with no
+    fruit (ambient light), which once passed for "still held": a plant's separation."""
+    from importlib import resources
+
+    from datasets.labelling import label_session
+
+    text = resources.files("rig").joinpath("rigs/sim-mixed.toml").read_text()
+    rig = RigFile(parse_rig(text, "mixed test rig"), "mixed test rig", text)
+    prepared = start_session("pick", 5, rig=rig, seed=9202, out=tmp_path)
+    prepared.run()
+    fifth = label_session(prepared.session.path, score=True)[4].score
+    assert fifth.trial == 5
+    assert fifth.true_outcome == "failed_grasp" and fifth.outcome == "failed_grasp"
+    assert fifth.agreement >= 0.98
