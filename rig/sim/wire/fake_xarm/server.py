@@ -96,6 +96,10 @@ class FakeXArm:
         self._spawn(self._motion_loop, "motion")
         return self
 
+    def guide(self, pose) -> None:
+        """Move the arm by hand to `pose` (mm, degrees), as an operator in manual mode."""
+        self.controller.guide(tuple(pose))
+
     def stop(self) -> None:
         """Close every socket and join every thread; re-raise what the `on_pose` hook raised."""
         self._running.clear()
@@ -178,6 +182,14 @@ class FakeXArm:
     tcp_load = property(lambda self: self._read("tcp_load"))
     cgpio_outputs = property(lambda self: list(self._read("cgpio")))
     tgpio_outputs = property(lambda self: list(self._read("tgpio")))
+    analog_outputs = property(lambda self: list(self._read("analog")), doc="AO0, AO1 in volts")
+
+    @property
+    def outputs(self) -> tuple[list[int], list[float]]:
+        """The digital (CO/DO) and analogue (AO) outputs, read together under one lock."""
+        with self.controller.lock:
+            self.controller.advance(time.monotonic())
+            return list(self.controller.cgpio), list(self.controller.analog)
     gpio_writes = property(lambda self: list(self._read("gpio_writes")))
     registers = property(lambda self: list(self._read("registers")), doc="every register requested")
     moves = property(lambda self: list(self._read("moves")))
