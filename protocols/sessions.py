@@ -25,6 +25,7 @@ from acquisition.integrity import last_recorded_ns
 from acquisition.provenance import git_commit, versions
 from acquisition.record import ProtocolOrigin
 from acquisition.recovery import RecoveredTrial, recover_trials
+from protocols.live import GraspClassifier, LiveGraspState
 from protocols.live_view import LiveView, live_port
 from protocols.operator import Operator, PersonAtConsole, SimulatedOperator, Unattended
 from protocols.registry import RegisteredProtocol, get_protocol
@@ -47,6 +48,7 @@ __all__ = [
     "WireSimulators",
     "new_seed",
     "plan_session",
+    "protocol_rig",
     "recorded_rig",
     "recover_session",
     "resume_session",
@@ -145,9 +147,9 @@ def plan_session(
     simulate: bool = False,
 ) -> Schedule:
     """Draw and check a session's schedule without building anything (a dry run)."""
-    config = _rig_file(rig, simulate).config
-    seed = _seed(seed)
     spec = get_protocol(protocol)
+    config = protocol_rig(_rig_file(rig, simulate), spec.spec).config
+    seed = _seed(seed)
     return build_schedule(config, spec.name, _count(n), seed, _specimen_records(config, seed, n))
 
 
@@ -163,6 +165,7 @@ def start_session(
     console: bool = False,
     wire: WireSimulators | None = None,
     live: bool | int | None = None,
+    classifier: GraspClassifier | None = None,
 ) -> SessionRun:
     """Draw the schedule, build the rig and open a new session under `out`: all but running.
 
@@ -183,11 +186,15 @@ def start_session(
         live: serve the streams and events to Foxglove while it runs, on 127.0.0.1 at
             this port (True: 8765; 0: any free port); `SessionRun.live.url` says where.
             A simulated rig is then paced to the wall clock unless `realtime` says not.
+        classifier: an online grasp-state classifier (`analysis.online.load_online`, or
+            any `protocols.live.GraspClassifier`): it decides on every /board sample while
+            a trial records, off the runner's thread, and its decisions go on
+            `/grasp_state`, to the console and to the plan (`TrialContext.grasp_state`).
     """
     n, seed = _count(n), _seed(seed)
     port = live_port(live)
     registered = get_protocol(protocol)
-    rig_file = _rig_file(rig, simulate)
+    rig_file = protocol_rig(_rig_file(rig, simulate), registered.spec)
     config, hardware, person = rig_file.config, None, None
     specimens = session_specimens(config, seed, n)
     if wire is not None:
@@ -212,15 +219,19 @@ def start_session(
         git_commit=git_commit(),
         hardware=hardware or ("simulated rig (SimWorld)" if config.is_simulated else "lab rig"),
     )
+    if classifier is not None:
+        record = record.model_copy(update={"classifier": classifier.name})
     exit_stack = ExitStack()
-    view = _live(port, built, exit_stack)  # first: a port in use leaves no session behind
+    stream = _grasp_state(classifier, exit_stack)
+    # first: a port in use leaves no session behind
+    view = _live(port, built, exit_stack, stream)
     try:
         session = create_session(Path(out), record)
         exit_stack.enter_context(session.locked())  # a `--resume` of it waits for this run
     except BaseException:
         exit_stack.close()
         raise
-    runner = TrialRunner(built, registered, schedule, session, operator)
+    runner = TrialRunner(built, registered, schedule, session, operator, live=stream)
     return SessionRun(built, runner, session, schedule, live=view, _exit=exit_stack)
 
 
@@ -231,6 +242,7 @@ def resume_session(
     console: bool = False,
     wire: WireSimulators | None = None,
     live: bool | int | None = None,
+    classifier: GraspClassifier | None = None,
 ) -> SessionRun:
     """Rebuild a session's rig and schedule from its session.json and go on where it stopped.
 
@@ -298,8 +310,11 @@ def resume_session(
                     f"cannot write the journal of {session.path} ({e.strerror or e}): "
                     "free some space or fix its permissions, then resume the session"
                 ) from None
-        runner = TrialRunner(built, registered, schedule, session, operator, trials=plan.trials)
-        view = _live(port, built, exit_stack)
+        stream = _grasp_state(classifier, exit_stack)
+        runner = TrialRunner(
+            built, registered, schedule, session, operator, trials=plan.trials, live=stream
+        )
+        view = _live(port, built, exit_stack, stream)
     except BaseException:
         exit_stack.close()
         raise
@@ -349,6 +364,16 @@ def session_specimens(config: RigConfig, seed: int, n: int) -> list[Any] | None:
 # --- helpers ---------------------------------------------------------------------------
 
 
+def protocol_rig(rig_file: RigFile, spec) -> RigFile:
+    """The rig file as a protocol runs it: a `plant` protocol on a simulated rig runs on
+    the plant world (`[sim] mount = "plant"`), whatever the file's own mount."""
+    config = rig_file.config
+    if spec.mount != "plant" or config.sim.mount == "plant":
+        return rig_file
+    sim = config.sim.model_copy(update={"mount": "plant"})
+    return replace(rig_file, config=config.model_copy(update={"sim": sim}))
+
+
 def _with_truth(rig: Rig, wire: WireSimulators | None) -> Rig:
     """A rig of real drivers on wire-level simulators records their world's truth too."""
     if wire is None:
@@ -364,11 +389,21 @@ def _rig_file(rig: RigConfig | RigFile | str | Path | None, simulate: bool) -> R
     return rig.simulated() if simulate else rig
 
 
-def _live(port: int | None, rig: Rig, exit_stack: ExitStack) -> LiveView | None:
+def _grasp_state(classifier: GraspClassifier | None, exit_stack: ExitStack):
+    """The runner's live grasp state around `classifier`, closed with the session."""
+    if classifier is None:
+        return None
+    stream = LiveGraspState(classifier)
+    exit_stack.callback(stream.close)
+    return stream
+
+
+def _live(port: int | None, rig: Rig, exit_stack: ExitStack, stream=None) -> LiveView | None:
     """The session's live view, started, closed with the session; None when not asked."""
     if port is None:
         return None
-    view = LiveView(rig, port).start()
+    extra = (stream.channel(),) if stream is not None else ()
+    view = LiveView(rig, port, extra).start()
     exit_stack.callback(view.close)
     return view
 

@@ -10,6 +10,7 @@ from rig.config import (
     SimBoardConfig,
     SimCameraConfig,
     SimLoadCellConfig,
+    XArmAnalogPressureConfig,
     XArmConfig,
     XArmOutputConfig,
 )
@@ -43,7 +44,7 @@ def build_rig(
     """
     if config.is_simulated:
         return _build_sim(config, seed, specimens or [], realtime, clock_start_ns)
-    kinds = {
+    kinds: dict[str, str] = {
         "arm": config.arm.kind,
         "board": config.board.kind,
         "loadcell": config.loadcell.kind,
@@ -51,6 +52,8 @@ def build_rig(
         "outputs.valve": config.outputs.valve.kind,
         "outputs.magnet": config.outputs.magnet.kind,
     }
+    if config.outputs.pressure is not None:
+        kinds["outputs.pressure"] = config.outputs.pressure.kind
     sim = [k for k, v in kinds.items() if v == "sim"]
     if sim:
         raise ConfigError(
@@ -79,10 +82,19 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_n
         report_port=a.report_port,
         control_port=a.control_port,
     )
-    v = _section(config.outputs.valve, XArmOutputConfig, "outputs.valve")
-    m = _section(config.outputs.magnet, XArmOutputConfig, "outputs.magnet")
+    o = config.outputs
+    v = _section(o.valve, XArmOutputConfig, "outputs.valve")
+    m = _section(o.magnet, XArmOutputConfig, "outputs.magnet")
     valve = XArmOutput(arm, v.kind, v.pin, v.active_high, name="gripper valve")
     magnet = XArmOutput(arm, m.kind, m.pin, m.active_high, name="release magnet")
+    pressure = None
+    if o.pressure is not None:
+        from rig.xarm.output import XArmAnalogOutput
+
+        p = _section(o.pressure, XArmAnalogPressureConfig, "outputs.pressure")
+        pressure = XArmAnalogOutput(
+            arm, p.pin, p.volts_at_working, p.max_fraction, p.safe_fraction
+        )
     b = _section(config.board, ArduinoBoardConfig, "board")
     board = ArduinoBoard(
         b.port,
@@ -116,6 +128,7 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_n
         camera=camera,
         clock=clock,
         person=person,
+        pressure=pressure,
     )
 
 
@@ -148,7 +161,7 @@ def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool, start_ns
     from rig.sim.twins.camera import SimCamera
     from rig.sim.twins.clock import SimClock
     from rig.sim.twins.loadcell import SimLoadCell
-    from rig.sim.twins.outputs import SimMagnet, SimValve
+    from rig.sim.twins.outputs import SimMagnet, SimPressureRegulator, SimValve
     from rig.sim.twins.truth import SimTruthStream
 
     world = SimWorld(config, seed, start_ns)
@@ -171,6 +184,11 @@ def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool, start_ns
         clock=SimClock(world, realtime=realtime),
         extra_streams=(truth,),
         person=SimOperator(world, specimens),
+        pressure=(
+            SimPressureRegulator(world, config.outputs.pressure.max_fraction)
+            if config.outputs.pressure is not None
+            else None
+        ),
     )
 
 
