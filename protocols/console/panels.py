@@ -102,3 +102,48 @@ KEYS = (
     "[b]m[/] mark   [b]t[/] new tomato   [b]Enter[/] seated   "
     "[b]a[/] re-run  [b]g[/] go on  [b]e[/] end (when asked)   [b]Ctrl-C[/] stop & quit"
 )
+
+
+STATE_STYLE = {
+    "no_slip": "on green",
+    "slip": "on yellow",
+    "failed_grasp": "on red",
+    "successful_pick": "on blue",
+}
+STATE_MARK = {"no_slip": "·", "slip": "S", "failed_grasp": "F", "successful_pick": "P"}
+
+
+def grasp_strip(states: list[str], width: int, current=None, model: str = "") -> Text:
+    """The live grasp state under the traces: one cell per stretch of the last seconds.
+
+    `states` are the decisions, oldest first; each of the `width` cells shows the last
+    decision of its stretch, coloured by state (and lettered, for a terminal without
+    colour). `current` (a `protocols.live.Decision`) is written after the strip.
+    """
+    width = max(1, width)
+    cells = []
+    if states:
+        n = len(states)
+        for i in range(width):
+            if n < width:  # fewer decisions than cells: right-aligned, one cell each
+                k = i - (width - n)
+                cells.append(states[k] if k >= 0 else None)
+            else:
+                cells.append(states[min(n - 1, ((i + 1) * n) // width - 1)])
+    else:
+        cells = [None] * width
+    text = Text()
+    for state in cells:
+        if state is None:
+            text.append(" ", style="dim")
+        else:
+            text.append(STATE_MARK.get(state, "?"), style=STATE_STYLE.get(state, "reverse"))
+    if current is not None:
+        text.append(
+            f"  {current.state} p={current.probability:.2f} "
+            f"({current.latency_ms:.2f} ms)",
+            style="bold",
+        )
+    elif model:
+        text.append(f"  {model}: no decision", style="dim")
+    return text
