@@ -25,12 +25,18 @@ need the frame pipeline of `rig dataset build` (and its PCA), which does not run
 
 from collections import deque
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from sklearn.ensemble import RandomForestClassifier
 
 from analysis.errors import AnalysisError
 from analysis.model import GraspModel
+from analysis.settings import ForestConfig, LSTMConfig
 from analysis.windows import window_magnitudes
+
+if TYPE_CHECKING:
+    from analysis.export import OnnxForest
 
 BOARD = "/board"
 
@@ -51,31 +57,36 @@ class OnlineClassifier:
         self._p = len(model.periodic)
         self._filter = int(model.config.filter)
         self._n_classes = len(self.classes)
-        if model.kind == "rf":
-            self._length = int(model.config.window)
-            forest = model.estimator
-            forest.n_jobs = 1
+        cfg, estimator = model.config, model.estimator
+        self._onnx: OnnxForest | None = None
+        if isinstance(cfg, ForestConfig) and isinstance(estimator, RandomForestClassifier):
+            self._length = int(cfg.window)
+            self._forest = forest = estimator
+            forest.set_params(n_jobs=1)
             self._forest_classes = np.asarray(forest.classes_, dtype=np.int64)
             self._fft_width = self._p * (self._length // 2 + 1)
             self._width = n_features = self._fft_width + len(model.other)
             if engine == "onnx":
-                from analysis.export import OnnxForest
+                from analysis import export
 
-                self._onnx = OnnxForest(forest, n_features)
-            elif engine == "sklearn":
-                self._onnx = None
-            else:
+                self._onnx = export.OnnxForest(forest, n_features)
+            elif engine != "sklearn":
                 raise AnalysisError(f"unknown forest engine {engine!r}: onnx or sklearn")
-        else:
+        elif isinstance(cfg, LSTMConfig) and isinstance(estimator, dict):
             from analysis.lstm import build_net, torch_module
 
             torch = torch_module()
             self._torch = torch
-            self._length = int(model.config.sequence)
-            net = build_net(len(model.inputs), self._n_classes, model.config)
-            net.load_state_dict(model.estimator)
+            self._length = int(cfg.sequence)
+            net = build_net(len(model.inputs), self._n_classes, cfg)
+            net.load_state_dict(estimator)
             net.eval()
             self._net = net
+        else:  # train and load make only the two pairs above
+            raise AnalysisError(
+                f"a {model.kind!r} model with a {type(cfg).__name__} and a "
+                f"{type(estimator).__name__} cannot classify online"
+            )
         self.reset()
 
     def reset(self) -> None:
@@ -102,11 +113,11 @@ class OnlineClassifier:
             self._rows = deque([x] * self._length, maxlen=self._length)
         else:
             self._rows.append(x)
-        raw, probabilities = self._decide()
+        raw, probabilities = self._decide(self._rows)
         return self._majority(raw), raw, probabilities
 
-    def _decide(self) -> tuple[int, list[float]]:
-        window = np.stack(self._rows)  # (length, inputs) float32
+    def _decide(self, rows: deque) -> tuple[int, list[float]]:
+        window = np.stack(rows)  # (length, inputs) float32
         if self.model.kind == "rf":
             p, fft = self._p, self._fft_width
             features = np.empty((1, self._width), dtype=np.float32)
@@ -117,7 +128,7 @@ class OnlineClassifier:
             if self._onnx is not None:
                 k, proba = self._onnx.decide(features)
             else:
-                proba = self.model.estimator.predict_proba(features)[0]
+                proba = self._forest.predict_proba(features)[0]
                 k = int(np.argmax(proba))
             full = np.zeros(self._n_classes)
             full[self._forest_classes] = proba

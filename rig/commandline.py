@@ -46,7 +46,8 @@ class Command:
     usage: str | None = None
 
     def install(
-        self, commands: "argparse._SubParsersAction[argparse.ArgumentParser]", chosen: bool
+        # any parser's subcommands (the rig command's parser is an ArgumentParser subclass)
+        self, commands: "argparse._SubParsersAction[Any]", chosen: bool
     ) -> None:
         """Add this command to the `rig` parser; only the `chosen` one builds its arguments.
 
@@ -145,5 +146,5 @@ def _parser_type(f: dataclasses.Field[Any]) -> Callable[[str], Any]:
         kinds = [k for k in typing.get_args(kind) if k is not type(None)]
         kind = kinds[0] if len(kinds) == 1 else str
     if kind in (int, float, str):
-        return kind  # type: ignore[return-value]
+        return kind
     return str

@@ -1,10 +1,31 @@
 """The one place that turns a rig file into connected devices. Explicit, lazy imports."""
 
+from typing import TypeVar
+
 from rig.assembly import Rig
-from rig.config import RigConfig
+from rig.config import (
+    ArduinoBoardConfig,
+    OpenCVCameraConfig,
+    RigConfig,
+    SimBoardConfig,
+    SimCameraConfig,
+    SimLoadCellConfig,
+    XArmAnalogPressureConfig,
+    XArmConfig,
+    XArmOutputConfig,
+)
 from rig.errors import ConfigError
 from rig.interfaces import SimulatedPerson
 from rig.safety import motion_check
+
+_Section = TypeVar("_Section")
+
+
+def _section(section: object, kind: type[_Section], name: str) -> _Section:
+    """A device section as the backend being built needs it (build_rig has checked the kinds)."""
+    if not isinstance(section, kind):
+        raise ConfigError(f"{name}.kind {getattr(section, 'kind', None)!r} cannot be built here")
+    return section
 
 
 def build_rig(
@@ -23,7 +44,7 @@ def build_rig(
     """
     if config.is_simulated:
         return _build_sim(config, seed, specimens or [], realtime, clock_start_ns)
-    kinds = {
+    kinds: dict[str, str] = {
         "arm": config.arm.kind,
         "board": config.board.kind,
         "loadcell": config.loadcell.kind,
@@ -49,7 +70,7 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_n
     from rig.xarm import XArm, XArmOutput
 
     clock = MonotonicClock(clock_start_ns)
-    a = config.arm
+    a = _section(config.arm, XArmConfig, "arm")
     arm = XArm(
         a.ip,
         motion_check(config.workspace.to_workspace()),
@@ -62,19 +83,19 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_n
         control_port=a.control_port,
     )
     o = config.outputs
-    valve = XArmOutput(arm, o.valve.kind, o.valve.pin, o.valve.active_high, name="gripper valve")
-    magnet = XArmOutput(
-        arm, o.magnet.kind, o.magnet.pin, o.magnet.active_high, name="release magnet"
-    )
+    v = _section(o.valve, XArmOutputConfig, "outputs.valve")
+    m = _section(o.magnet, XArmOutputConfig, "outputs.magnet")
+    valve = XArmOutput(arm, v.kind, v.pin, v.active_high, name="gripper valve")
+    magnet = XArmOutput(arm, m.kind, m.pin, m.active_high, name="release magnet")
     pressure = None
     if o.pressure is not None:
         from rig.xarm.output import XArmAnalogOutput
 
-        p = o.pressure
+        p = _section(o.pressure, XArmAnalogPressureConfig, "outputs.pressure")
         pressure = XArmAnalogOutput(
             arm, p.pin, p.volts_at_working, p.max_fraction, p.safe_fraction
         )
-    b = config.board
+    b = _section(config.board, ArduinoBoardConfig, "board")
     board = ArduinoBoard(
         b.port,
         clock=clock,
@@ -85,7 +106,7 @@ def _build_real(config: RigConfig, person: SimulatedPerson | None, clock_start_n
         stall_timeout_s=b.stall_timeout_s,
     )
     loadcell = _build_loadcell(config, board, clock)
-    c = config.camera
+    c = _section(config.camera, OpenCVCameraConfig, "camera")
     camera = OpenCVCamera(
         c.device,
         clock,
@@ -145,9 +166,11 @@ def _build_sim(config: RigConfig, seed: int, specimens, realtime: bool, start_ns
 
     world = SimWorld(config, seed, start_ns)
     arm = SimArm(world, motion_check(config.workspace.to_workspace()))
-    board = SimSensorBoard(world, config.board.rate_hz, config.board.clock_drift_ppm)
-    loadcell = SimLoadCell(world, config.loadcell.rate_hz, config.loadcell.noise_n)
-    cam = config.camera
+    b = _section(config.board, SimBoardConfig, "board")
+    board = SimSensorBoard(world, b.rate_hz, b.clock_drift_ppm)
+    lc = _section(config.loadcell, SimLoadCellConfig, "loadcell")
+    loadcell = SimLoadCell(world, lc.rate_hz, lc.noise_n)
+    cam = _section(config.camera, SimCameraConfig, "camera")
     camera = SimCamera(world, cam.width, cam.height, cam.fps, cam.jpeg_quality)
     truth = SimTruthStream(world, config.board.rate_hz)
     return Rig(

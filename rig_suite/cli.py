@@ -10,6 +10,7 @@ ran) is a fault at run time: one line naming the file, exit code 1.
 import argparse
 import errno
 import sys
+from typing import NoReturn
 
 from rich.console import Console
 from rich.markup import escape
@@ -85,14 +86,14 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     """argparse, but a bad argument is one line that says where the help is."""
 
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         raise UsageError(f"{self.prog}: error: {message} (see `{self.prog} --help`)")
 
 
 def _os_error(e: OSError) -> str:
     where = f"{e.filename}: " if e.filename else ""
     what = e.strerror or str(e)
-    hint = {
+    hints: dict[int | None, str] = {
         errno.ENOSPC: "free some space and try again",
         errno.EDQUOT: "free some space and try again",
         errno.EACCES: "check the permissions of that file or folder",
@@ -100,7 +101,8 @@ def _os_error(e: OSError) -> str:
         errno.EROFS: "its file system is read-only: choose another place",
         errno.ENOENT: "check the path",
         errno.EADDRINUSE: "another program holds that address: stop it, or wait and try again",
-    }.get(e.errno, "check the file or folder it names")
+    }
+    hint = hints.get(e.errno, "check the file or folder it names")
     return f"{where}{what}; {hint}"
 
 

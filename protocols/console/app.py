@@ -16,11 +16,14 @@ from textual import events
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
+from textual.notifications import SeverityLevel
 from textual.widgets import Button, Header, Input, Static
+from textual.widgets.button import ButtonVariant
 
 from protocols.console import panels
 from protocols.console.live import TRACES, LiveTraces
 from protocols.console.plot import TracePlot
+from protocols.live import Decision
 from protocols.updates import (
     EventHappened,
     GraspStateChanged,
@@ -159,12 +162,12 @@ class OperatorConsole(App):
         self._dropped: dict[str, int] = {}
         self._pause_wanted = False
         self._quitting = False
-        self._detach = None
-        self._prompt_text = None
+        self._detach_traces = None
+        self._prompt_text: str | None = None
         self._leaving = False
         # the live grasp state (`rig run --classifier`): the last seconds of decisions
         self.grasp_states: deque[str] = deque(maxlen=int(5 * board_rate))
-        self.grasp_now = None
+        self.grasp_now: Decision | None = None
         self.grasp_changes: list[tuple[int, str]] = []  # (trial, new state)
         self._worker = threading.Thread(target=self._work, name="trial runner", daemon=True)
 
@@ -187,7 +190,7 @@ class OperatorConsole(App):
                     yield Static(id="grasp-strip")
         yield Static(id="prompt")
         with Horizontal(id="buttons"):
-            variants = {"release": "error", "stop": "warning"}
+            variants: dict[str, ButtonVariant] = {"release": "error", "stop": "warning"}
             for key, (label, _short) in self.BUTTONS.items():
                 yield _Button(label, id=key, variant=variants.get(key, "default"))
         yield NoteBar(
@@ -211,7 +214,7 @@ class OperatorConsole(App):
         self._strip = (
             self.query_one("#grasp-strip", Static) if self.runner.live is not None else None
         )
-        self._detach = self.traces.attach(self.rig.streams)
+        self._detach_traces = self.traces.attach(self.rig.streams)
         self.set_interval(1 / REDRAW_HZ, self._redraw)
         self._fit(self.size)
         self._worker.start()
@@ -225,9 +228,9 @@ class OperatorConsole(App):
         if self._worker.is_alive():  # closed before the run ended: never leave it running
             self.runner.request_stop(reason)
             self._worker.join(timeout=timeout_s)
-        if self._detach is not None:
-            self._detach()
-            self._detach = None
+        if self._detach_traces is not None:
+            self._detach_traces()
+            self._detach_traces = None
 
     def _work(self) -> None:
         try:
@@ -372,7 +375,7 @@ class OperatorConsole(App):
             case "trial_aborted":
                 self._say(f"trial {u.trial} aborted: {detail['reason']}", "error")
 
-    def _say(self, text: str, severity: str = "information") -> None:
+    def _say(self, text: str, severity: SeverityLevel = "information") -> None:
         self.message = text
         if severity != "information":  # a toast costs a layout pass: only for what matters
             self.notify(text, severity=severity, timeout=4, markup=False)
@@ -491,11 +494,14 @@ class OperatorConsole(App):
             "mark": self.action_mark,
             "tomato": self.action_tomato,
         }
-        actions[event.button.id]()
+        if event.button.id is not None:  # every button of ours has an id
+            actions[event.button.id]()
 
     def on_input_submitted(self, event: Input.Submitted) -> None:
         value = event.value.strip()
         bar = event.input.parent
+        if not isinstance(bar, NoteBar):  # the console's only inputs sit in its note bars
+            return
         if bar.id == "markbar" and value:
             self.runner.mark(NOTES.get(value, value))
         elif bar.id == "tomatobar" and value:

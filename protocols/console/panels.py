@@ -2,6 +2,7 @@
 
 from collections import Counter
 
+from rich.console import JustifyMethod
 from rich.table import Table
 from rich.text import Text
 
@@ -45,7 +46,12 @@ def streams_table(
 ) -> Table:
     """Per stream: achieved rate against nominal, and the recorder's drops."""
     table = Table(box=None, padding=(0, 1), header_style="bold dim")
-    for col, justify in (("stream", "left"), ("Hz", "right"), ("nominal", "right")):
+    columns: tuple[tuple[str, JustifyMethod], ...] = (
+        ("stream", "left"),
+        ("Hz", "right"),
+        ("nominal", "right"),
+    )
+    for col, justify in columns:
         table.add_column(col, justify=justify, no_wrap=True)
     table.add_column("dropped", justify="right", no_wrap=True)
     for topic, want in nominal.items():
@@ -119,12 +125,11 @@ def grasp_strip(states: list[str], width: int, current=None, model: str = "") ->
     if states:
         n = len(states)
         for i in range(width):
-            j = min(n - 1, ((i + 1) * n) // width - 1) if n >= width else None
             if n < width:  # fewer decisions than cells: right-aligned, one cell each
                 k = i - (width - n)
                 cells.append(states[k] if k >= 0 else None)
             else:
-                cells.append(states[j])
+                cells.append(states[min(n - 1, ((i + 1) * n) // width - 1)])
     else:
         cells = [None] * width
     text = Text()

@@ -366,3 +366,16 @@ def test_the_live_grasp_state_is_a_strip_under_the_traces_and_each_change_is_sai
     text = panels.grasp_strip(["no_slip"] * 6 + ["slip"] * 4, 5)
     assert str(text) == "···SS"
     assert str(panels.grasp_strip(["slip"], 3)) == "  S"
+
+
+def test_the_console_keeps_every_method_of_textuals_app(tmp_path):
+    """The console's own state must not shadow Textual's App: it calls those methods itself."""
+    from textual.app import App
+
+    prepared = quick_run(tmp_path, "pick", n=1, seed=8)
+    try:
+        app = OperatorConsole(prepared.runner)
+        shadowed = [name for name in vars(app) if callable(getattr(App, name, None))]
+    finally:
+        prepared.close()
+    assert shadowed == []
