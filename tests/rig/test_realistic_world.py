@@ -241,6 +241,11 @@ def test_the_camera_sees_the_fruit_and_every_frame_differs():
     import cv2
 
     img = cv2.imdecode(np.frombuffer(jpegs[-1], np.uint8), cv2.IMREAD_COLOR)
+    # the sensor noise is fresh across the whole view, not only where the fruit is
+    before = cv2.imdecode(np.frombuffer(jpegs[-2], np.uint8), cv2.IMREAD_COLOR)
+    changed = np.any(img != before, axis=2)
+    assert changed.mean() > 0.6
+    assert changed[:, :40].mean() > 0.6  # the left finger and the background behind it
     hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
     red = cv2.inRange(hsv, (0, 100, 50), (10, 255, 255)) | cv2.inRange(
         hsv, (170, 100, 50), (180, 255, 255)

@@ -7,6 +7,13 @@ exposure in gain steps, grey-world white balance with a lag, the exposure time t
 motion blur and noise). Rendering and JPEG encoding run on worker threads (OpenCV and the
 encoder release the GIL, so they use the machine's other core); frames are published in
 order, a few frames behind capture, stamped as the real driver would stamp them.
+
+A frame is a JPEG of restart segments (`jpeg_segments`), and only the segments the fruit
+or a leaf is drawn in are encoded afresh each frame: the rest of the view (background,
+fingers, vignetting, at this gain, closing and white balance) comes from one of
+`BANK_FRAMES` whole frames encoded with their own noise when that view was first seen,
+drawn per segment for every frame. So every frame carries sensor noise and no two are
+alike, at the cost of encoding a fifth of a frame instead of all of it.
 """
 
 import math
@@ -14,9 +21,9 @@ from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-import simplejpeg
 
 from rig.samples import CameraFrame
+from rig.sim.twins.jpeg_segments import SegmentedJpeg
 from rig.sim.twins.latency import CameraDelays
 from rig.sim.twins.scene import (
     CAMERA_DROP_MM,
@@ -25,7 +32,14 @@ from rig.sim.twins.scene import (
     SEAT_DISTANCE_MM,
     SceneRenderer,
     Shot,
+    base_key,
+    yuv_to_bgr,
 )
+
+# whole frames encoded per view (gain step, closing, noise width, white balance), from
+# whose segments the unchanging part of every later frame of that view is drawn
+BANK_FRAMES = 4
+BANK_VIEWS = 64  # views kept; the oldest goes first
 
 
 class RealisticCameraPipeline:
@@ -57,6 +71,10 @@ class RealisticCameraPipeline:
             float(self.renderer.bg_v.mean()) - 128,
         )
         self._last_centre = None
+        self.jpeg = SegmentedJpeg(camera.width, camera.height, camera.quality)
+        # per view, the futures of its bank's whole frames; decided on the world's thread
+        # (so the same seed gives the same bytes however the workers are scheduled)
+        self._banks: dict[tuple, list] = {}
         self._pending: deque = deque()
         self._pool: ThreadPoolExecutor | None = None
         self._index = 0
@@ -83,18 +101,57 @@ class RealisticCameraPipeline:
         self.start()
         shot = self._shot()
         seed = (self.world.seed, self.world.trial_index, shot.index)
-        self._pending.append((t_ns, self._pool.submit(self._encode, shot, seed)))
+        key = base_key(shot)
+        bank = self._banks.get(key)
+        if bank is None:
+            if len(self._banks) >= BANK_VIEWS:
+                del self._banks[next(iter(self._banks))]
+            bank = self._banks[key] = []
+        if len(bank) < BANK_FRAMES:
+            future = self._pool.submit(self._encode_whole, shot, seed)
+            bank.append(future)
+        else:
+            future = self._pool.submit(self._encode_changed, shot, seed, tuple(bank))
+        self._pending.append((t_ns, future))
         while len(self._pending) > self.cfg.pipeline_frames:
             t0, future = self._pending.popleft()
             frame = CameraFrame(
-                jpeg=future.result(), width=self.camera.width, height=self.camera.height
+                jpeg=future.result()[0], width=self.camera.width, height=self.camera.height
             )
             log_ns, publish_ns = self.stamps(t0)
             self.camera._publish_stamped(log_ns, publish_ns, frame)
 
-    def _encode(self, shot: Shot, seed) -> bytes:
-        y, u, v = self.renderer.render(shot, np.random.default_rng(seed))
-        return simplejpeg.encode_jpeg_yuv_planes(y, u, v, self.camera.quality, fastdct=True)
+    def _encode_whole(self, shot: Shot, seed) -> tuple[bytes, list[bytes]]:
+        """Every segment of the frame encoded from its own render (a bank frame)."""
+        y, u, v, _ = self.renderer.render(shot, np.random.default_rng(seed))
+        segments = self.jpeg.encode(yuv_to_bgr(y, u, v))
+        return self.jpeg.splice(segments), segments
+
+    def _encode_changed(self, shot: Shot, seed, bank: tuple) -> tuple[bytes, None]:
+        """The segments the fruit or leaf is drawn in encoded afresh; every other one
+        drawn from the view's bank frames (they were submitted earlier, so a worker
+        has them or is encoding them)."""
+        rng = np.random.default_rng(seed)
+        y, u, v, drawn = self.renderer.render(shot, rng)
+        frames = [f.result()[1] for f in bank]
+        pick = rng.integers(0, len(frames), self.jpeg.count).tolist()
+        segments = [frames[k][i] for i, k in enumerate(pick)]
+        if drawn is not None:
+            jp = self.jpeg
+            r0, c0, r1, c1 = jp.cover(drawn)
+            x0, y0, x1, y1 = jp.pixels(r0, c0, r1, c1)
+            fresh = jp.encode(
+                yuv_to_bgr(
+                    y[y0:y1, x0:x1],
+                    u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+                    v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+                )
+            )
+            width = c1 - c0
+            for r in range(r0, r1):
+                row = (r - r0) * width
+                segments[r * jp.cols + c0 : r * jp.cols + c1] = fresh[row : row + width]
+        return self.jpeg.splice(segments), None
 
     def _shot(self) -> Shot:
         w, cam = self.world, self.camera

@@ -55,6 +55,26 @@ def _hsv_to_bgr(h: float, s: float, v: float) -> tuple[float, float, float]:
     return float(b), float(g), float(r)
 
 
+def noise_width(shot: Shot) -> int:
+    """The width (DN) of the frame's uniform sensor noise: σ = width / √12."""
+    return max(1, int(round(shot.noise_sigma * math.sqrt(12))))
+
+
+def base_key(shot: Shot) -> tuple:
+    """What the frame's view without the fruit and the leaf depends on: the gain step,
+    the fingers' closing, the noise's width and the white balance."""
+    return (int(round(shot.gain * 200)), int(round(shot.closing * 50)), noise_width(shot), shot.wb)
+
+
+def yuv_to_bgr(y: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """JPEG's full-range YCbCr 4:2:0 planes as BGR pixels (chroma repeated per 2×2), so
+    that an encoder's own conversion and 2×2 averaging give the planes back."""
+    h, w = y.shape
+    cr = cv2.resize(v, (w, h), interpolation=cv2.INTER_NEAREST)
+    cb = cv2.resize(u, (w, h), interpolation=cv2.INTER_NEAREST)
+    return cv2.cvtColor(cv2.merge((y, cr, cb)), cv2.COLOR_YCrCb2BGR)
+
+
 class SceneRenderer:
     """Renders `Shot`s of one session's lab into YUV planes (thread-safe per call)."""
 
@@ -127,17 +147,17 @@ class SceneRenderer:
         img *= vignette[:, :, None] * self.tint[None, None, :]
         return np.clip(img, 0, 255).astype(np.uint8)
 
-    def _base(self, shot: Shot, amp: int):
+    def _base(self, shot: Shot):
         """The background at this gain with the fingers at this closing, lowered by half
         the noise's width (the noise is added on top), and the fingers' mask; the U and
         V planes at this white balance. Kept per (gain step, closing, noise, balance)."""
-        key = (int(round(shot.gain * 200)), int(round(shot.closing * 50)), amp, shot.wb)
+        key = base_key(shot)
         with self._lock:
             hit = self._bases.get(key)
         if hit is not None:
             return hit
         w, h, g = self.w, self.h, key[0] / 200.0
-        closing = key[1] / 50.0
+        closing, amp = key[1] / 50.0, key[2]
         y = np.clip(self.bg_y * g - amp // 2, 0, 255).astype(np.uint8)
         du, dv = shot.wb
         u = cv2.add(self.bg_u, du) if du >= 0 else cv2.subtract(self.bg_u, -du)
@@ -167,12 +187,14 @@ class SceneRenderer:
             self._bases[key] = hit
         return hit
 
-    def render(self, shot: Shot, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
-        """The Y, U, V planes of `shot`; `rng` is this frame's own draw."""
+    def render(self, shot: Shot, rng: np.random.Generator) -> tuple:
+        """The Y, U, V planes of `shot` and the pixel box (x0, y0, x1, y1) the fruit and
+        the leaf were drawn in (None when the frame is only the background, the fingers
+        and the noise); `rng` is this frame's own draw."""
         w, h = self.w, self.h
         # sensor noise at this frame's gain: uniform, zero-mean, from a shifted bank field
-        amp = max(1, int(round(shot.noise_sigma * math.sqrt(12))))
-        base_y, base_u, base_v, fingers = self._base(shot, amp)
+        amp = noise_width(shot)
+        base_y, base_u, base_v, fingers = self._base(shot)
         bank = self._noise_at(amp)
         field = bank[int(rng.integers(0, len(bank)))]
         oy, ox = (int(v_) for v_ in rng.integers(0, NOISE_PAD, 2))
@@ -181,6 +203,7 @@ class SceneRenderer:
         u, v = base_u.copy(), base_v.copy()
         g = shot.gain
         boxes = []
+        drawn = None
         if shot.fruit is not None:
             boxes.append(self._fruit_box(shot))
         if shot.leaf is not None:
@@ -191,7 +214,10 @@ class SceneRenderer:
             x1 = max(b[2] for b in boxes)
             y1 = max(b[3] for b in boxes)
             if x1 - x0 >= 4 and y1 - y0 >= 4:
+                drawn = (x0, y0, x1, y1)
                 saved = y[y0:y1, x0:x1].copy()
+                # draw on the noiseless view, then give the box the frame's noise once
+                y[y0:y1, x0:x1] = cv2.add(base_y[y0:y1, x0:x1], amp // 2)
                 if shot.fruit is not None:
                     self._fruit(y, u, v, shot, g)
                 if shot.leaf is not None:
@@ -212,7 +238,7 @@ class SceneRenderer:
                 cv2.copyTo(
                     cv_, m2, v[y0 // 2 : y0 // 2 + m2.shape[0], x0 // 2 : x0 // 2 + m2.shape[1]]
                 )
-        return y, u, v
+        return y, u, v, drawn
 
     def _fruit_box(self, shot: Shot) -> tuple[int, int, int, int]:
         cx, cy, rx, ry = shot.fruit[:4]
