@@ -159,22 +159,25 @@ class Gripper:
         if scale > 0.01:
             step = 2 * math.pi * self.vib_f1 * scale * dt
             amp0 = self.vib_amp * scale
-            phase = self.vib_phase
+            phase, weights, sin = self.vib_phase, self.vib_weights, math.sin
             for h, d in enumerate(self.vib_dirs):
-                phase[h] += step * (h + 1)
-                amp = amp0 * self.vib_weights[h] * math.sin(phase[h])
+                ph = phase[h] + step * (h + 1)
+                phase[h] = ph
+                amp = amp0 * weights[h] * sin(ph)
                 vx += amp * d[0]
                 vy += amp * d[1]
                 vz += amp * d[2]
         w, z = self.mode_w, self.mode_zeta
+        ww, zw2 = w * w, 2 * z * w
         mode, mode_rate = self.mode, self.mode_rate
         out = [vx, vy, vz]
         for i in (0, 1, 2):
             # the structure follows a third of the commanded acceleration, with lag
             goal_a = 0.0003 * accel_mm_s2[i]
-            acc = w * w * (goal_a - mode[i]) - 2 * z * w * mode_rate[i]
-            mode_rate[i] += acc * dt
-            mode[i] += mode_rate[i] * dt
+            acc = ww * (goal_a - mode[i]) - zw2 * mode_rate[i]
+            rate = mode_rate[i] + acc * dt
+            mode_rate[i] = rate
+            mode[i] += rate * dt
             out[i] += mode[i] - goal_a
         if self.shocks:  # shocks ring the body along its axes
             alive = []

@@ -36,9 +36,20 @@ class _Emitter:
     emit: Callable[[int], None]
     origin_ns: int
     count: int = 0
+    next: int = 0  # the next sample's time, origin + round(count * period)
+
+    def __post_init__(self) -> None:
+        self.next = self.origin_ns + round(self.count * self.period_ns)
 
     def next_ns(self) -> int:
-        return self.origin_ns + round(self.count * self.period_ns)
+        return self.next
+
+    def fire(self) -> None:
+        """Emit the sample due at `next` and move on to the one after it."""
+        sample_ns = self.next
+        self.count += 1
+        self.next = self.origin_ns + round(self.count * self.period_ns)
+        self.emit(sample_ns)
 
 
 class SimWorld:
@@ -90,7 +101,7 @@ class SimWorld:
     def add_emitter(self, rate_hz: float, emit: Callable[[int], None]) -> None:
         """Call `emit(t_ns)` at `rate_hz`, phase-locked to the world's start."""
         self._emitters.append(_Emitter(1e9 / rate_hz, emit, self.t_ns))
-        self._next_emit_ns = min(e.next_ns() for e in self._emitters)
+        self._next_emit_ns = min(e.next for e in self._emitters)
 
     # --- commands from the simulated devices -----------------------------------------
 
@@ -209,11 +220,9 @@ class SimWorld:
         self.t_ns = t
         if self._next_emit_ns is not None and t >= self._next_emit_ns:
             for e in self._emitters:
-                while e.next_ns() <= t:
-                    sample_ns = e.next_ns()
-                    e.count += 1
-                    e.emit(sample_ns)
-            self._next_emit_ns = min(e.next_ns() for e in self._emitters)
+                while e.next <= t:
+                    e.fire()
+            self._next_emit_ns = min(e.next for e in self._emitters)
 
     def _step_realistic(self) -> None:
         t = self.t_ns + STEP_NS
@@ -261,11 +270,9 @@ class SimWorld:
             if self.trajectory is not None:
                 self.commanded = self.trajectory.end.with_position(pos)
             for e in self._emitters:
-                while e.next_ns() <= t:
-                    sample_ns = e.next_ns()
-                    e.count += 1
-                    e.emit(sample_ns)
-            self._next_emit_ns = min(e.next_ns() for e in self._emitters)
+                while e.next <= t:
+                    e.fire()
+            self._next_emit_ns = min(e.next for e in self._emitters)
 
     # --- what the sensors see --------------------------------------------------------
 

@@ -16,6 +16,7 @@ drawn per segment for every frame. So every frame carries sensor noise and no tw
 alike, at the cost of encoding a fifth of a frame instead of all of it.
 """
 
+import dataclasses
 import math
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
@@ -40,6 +41,17 @@ from rig.sim.twins.scene import (
 # whose segments the unchanging part of every later frame of that view is drawn
 BANK_FRAMES = 4
 BANK_VIEWS = 64  # views kept; the oldest goes first
+BANK_SCENES = 128  # scenes (a view with the fruit and leaf where they are) kept
+
+
+def _bank(banks: dict, key, limit: int) -> list:
+    """The bank of `key` (the futures of its frames), made empty if new."""
+    bank = banks.get(key)
+    if bank is None:
+        if len(banks) >= limit:
+            del banks[next(iter(banks))]
+        bank = banks[key] = []
+    return bank
 
 
 class RealisticCameraPipeline:
@@ -74,7 +86,8 @@ class RealisticCameraPipeline:
         self.jpeg = SegmentedJpeg(camera.width, camera.height, camera.quality)
         # per view, the futures of its bank's whole frames; decided on the world's thread
         # (so the same seed gives the same bytes however the workers are scheduled)
-        self._banks: dict[tuple, list] = {}
+        self._views: dict[tuple, list] = {}
+        self._scenes: dict[Shot, list] = {}
         self._pending: deque = deque()
         self._pool: ThreadPoolExecutor | None = None
         self._index = 0
@@ -101,17 +114,21 @@ class RealisticCameraPipeline:
         self.start()
         shot = self._shot()
         seed = (self.world.seed, self.world.trial_index, shot.index)
-        key = base_key(shot)
-        bank = self._banks.get(key)
-        if bank is None:
-            if len(self._banks) >= BANK_VIEWS:
-                del self._banks[next(iter(self._banks))]
-            bank = self._banks[key] = []
-        if len(bank) < BANK_FRAMES:
-            future = self._pool.submit(self._encode_whole, shot, seed)
-            bank.append(future)
+        # a scene (everything the frame draws, bar its noise) seen BANK_FRAMES times is
+        # composed from those frames' segments; a new one encodes where the fruit and the
+        # leaf are, on a bank of its view; a new view encodes the whole frame
+        scene = dataclasses.replace(shot, index=0)
+        frames = _bank(self._scenes, scene, BANK_SCENES)
+        if len(frames) >= BANK_FRAMES:
+            future = self._pool.submit(self._compose, seed, tuple(frames))
         else:
-            future = self._pool.submit(self._encode_changed, shot, seed, tuple(bank))
+            views = _bank(self._views, base_key(shot), BANK_VIEWS)
+            if len(views) < BANK_FRAMES:
+                future = self._pool.submit(self._encode_whole, shot, seed)
+                views.append(future)
+            else:
+                future = self._pool.submit(self._encode_changed, shot, seed, tuple(views))
+            frames.append(future)
         self._pending.append((t_ns, future))
         while len(self._pending) > self.cfg.pipeline_frames:
             t0, future = self._pending.popleft()
@@ -127,7 +144,15 @@ class RealisticCameraPipeline:
         segments = self.jpeg.encode(yuv_to_bgr(y, u, v))
         return self.jpeg.splice(segments), segments
 
-    def _encode_changed(self, shot: Shot, seed, bank: tuple) -> tuple[bytes, None]:
+    def _compose(self, seed, bank: tuple) -> tuple[bytes, list[bytes]]:
+        """A frame of a scene seen before: each segment from one of its bank frames."""
+        rng = np.random.default_rng(seed)
+        frames = [f.result()[1] for f in bank]
+        pick = rng.integers(0, len(frames), self.jpeg.count).tolist()
+        segments = [frames[k][i] for i, k in enumerate(pick)]
+        return self.jpeg.splice(segments), segments
+
+    def _encode_changed(self, shot: Shot, seed, bank: tuple) -> tuple[bytes, list[bytes]]:
         """The segments the fruit or leaf is drawn in encoded afresh; every other one
         drawn from the view's bank frames (they were submitted earlier, so a worker
         has them or is encoding them)."""
@@ -151,7 +176,7 @@ class RealisticCameraPipeline:
             for r in range(r0, r1):
                 row = (r - r0) * width
                 segments[r * jp.cols + c0 : r * jp.cols + c1] = fresh[row : row + width]
-        return self.jpeg.splice(segments), None
+        return self.jpeg.splice(segments), segments
 
     def _shot(self) -> Shot:
         w, cam = self.world, self.camera
@@ -221,11 +246,20 @@ class RealisticCameraPipeline:
             max(1.0, self.gain)
         )
         self._index += 1
+        # to what the renderer resolves (whole pixels, its closing step), so that a scene
+        # that holds still is the same Shot, bar its index, frame after frame
+        if fruit is not None:
+            cx, cy, r, ry, ang, hue, sat, albedo, calyx = fruit
+            if calyx is not None:
+                calyx = (round(calyx[0]), round(calyx[1]), round(calyx[2], 2))
+            fruit = (round(cx), round(cy), round(r), round(ry), ang, hue, sat, albedo, calyx)
+        if leaf is not None:
+            leaf = (round(leaf[0]), round(leaf[1]), round(leaf[2]), round(leaf[3]), leaf[4])
         return Shot(
             self._index,
             fruit,
-            blur,
-            closing,
+            (round(blur[0]), round(blur[1])),
+            round(closing * 50) / 50,
             leaf,
             self.gain,
             (int(round(self.wb[0])), int(round(self.wb[1]))),
