@@ -22,6 +22,7 @@ from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+import simplejpeg
 
 from rig.samples import CameraFrame
 from rig.sim.twins.jpeg_segments import SegmentedJpeg
@@ -88,6 +89,7 @@ class RealisticCameraPipeline:
         # (so the same seed gives the same bytes however the workers are scheduled)
         self._views: dict[tuple, list] = {}
         self._scenes: dict[Shot, list] = {}
+        self._last_view = None
         self._pending: deque = deque()
         self._pool: ThreadPoolExecutor | None = None
         self._index = 0
@@ -117,18 +119,25 @@ class RealisticCameraPipeline:
         # a scene (everything the frame draws, bar its noise) seen BANK_FRAMES times is
         # composed from those frames' segments; a new one encodes where the fruit and the
         # leaf are, on a bank of its view; a new view encodes the whole frame
+        # (a view that has just changed, as while the fingers close, is likely not to be
+        # seen again: it is encoded in one piece, the cheapest way, and not banked)
         scene = dataclasses.replace(shot, index=0)
+        view = base_key(shot)
+        settled, self._last_view = view == self._last_view, view
         frames = _bank(self._scenes, scene, BANK_SCENES)
         if len(frames) >= BANK_FRAMES:
             future = self._pool.submit(self._compose, seed, tuple(frames))
         else:
-            views = _bank(self._views, base_key(shot), BANK_VIEWS)
-            if len(views) < BANK_FRAMES:
+            views = _bank(self._views, view, BANK_VIEWS)
+            if len(views) >= BANK_FRAMES:
+                future = self._pool.submit(self._encode_changed, shot, seed, tuple(views))
+                frames.append(future)
+            elif settled:
                 future = self._pool.submit(self._encode_whole, shot, seed)
                 views.append(future)
+                frames.append(future)
             else:
-                future = self._pool.submit(self._encode_changed, shot, seed, tuple(views))
-            frames.append(future)
+                future = self._pool.submit(self._encode_plain, shot, seed)
         self._pending.append((t_ns, future))
         while len(self._pending) > self.cfg.pipeline_frames:
             t0, future = self._pending.popleft()
@@ -137,6 +146,11 @@ class RealisticCameraPipeline:
             )
             log_ns, publish_ns = self.stamps(t0)
             self.camera._publish_stamped(log_ns, publish_ns, frame)
+
+    def _encode_plain(self, shot: Shot, seed) -> tuple[bytes, None]:
+        """The frame in one piece, without restart segments (not for a bank)."""
+        y, u, v, _ = self.renderer.render(shot, np.random.default_rng(seed))
+        return simplejpeg.encode_jpeg_yuv_planes(y, u, v, self.camera.quality, fastdct=True), None
 
     def _encode_whole(self, shot: Shot, seed) -> tuple[bytes, list[bytes]]:
         """Every segment of the frame encoded from its own render (a bank frame)."""
@@ -157,14 +171,18 @@ class RealisticCameraPipeline:
         drawn from the view's bank frames (they were submitted earlier, so a worker
         has them or is encoding them)."""
         rng = np.random.default_rng(seed)
-        y, u, v, drawn = self.renderer.render(shot, rng)
+        jp = self.jpeg
+        drawn = self.renderer.drawn_box(shot)
+        cover = jp.cover(drawn) if drawn is not None else None
+        if cover is not None:  # the render's own draws come first, as in a bank frame
+            only = jp.pixels(*cover)
+            y, u, v, _ = self.renderer.render(shot, rng, only=only)
         frames = [f.result()[1] for f in bank]
-        pick = rng.integers(0, len(frames), self.jpeg.count).tolist()
+        pick = rng.integers(0, len(frames), jp.count).tolist()
         segments = [frames[k][i] for i, k in enumerate(pick)]
-        if drawn is not None:
-            jp = self.jpeg
-            r0, c0, r1, c1 = jp.cover(drawn)
-            x0, y0, x1, y1 = jp.pixels(r0, c0, r1, c1)
+        if cover is not None:
+            r0, c0, r1, c1 = cover
+            x0, y0, x1, y1 = only
             fresh = jp.encode(
                 yuv_to_bgr(
                     y[y0:y1, x0:x1],

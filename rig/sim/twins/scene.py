@@ -187,10 +187,26 @@ class SceneRenderer:
             self._bases[key] = hit
         return hit
 
-    def render(self, shot: Shot, rng: np.random.Generator) -> tuple:
-        """The Y, U, V planes of `shot` and the pixel box (x0, y0, x1, y1) the fruit and
-        the leaf were drawn in (None when the frame is only the background, the fingers
-        and the noise); `rng` is this frame's own draw."""
+    def drawn_box(self, shot: Shot) -> tuple[int, int, int, int] | None:
+        """The pixel box (x0, y0, x1, y1) the fruit and the leaf are drawn in, or None
+        when the frame is only the background, the fingers and the noise."""
+        boxes = []
+        if shot.fruit is not None:
+            boxes.append(self._fruit_box(shot))
+        if shot.leaf is not None:
+            boxes.append((0, 0, self.w, self.h))
+        if not boxes:
+            return None
+        x0 = min(b[0] for b in boxes)
+        y0 = min(b[1] for b in boxes)
+        x1 = max(b[2] for b in boxes)
+        y1 = max(b[3] for b in boxes)
+        return (x0, y0, x1, y1) if x1 - x0 >= 4 and y1 - y0 >= 4 else None
+
+    def render(self, shot: Shot, rng: np.random.Generator, only=None) -> tuple:
+        """The Y, U, V planes of `shot` and its `drawn_box`; `rng` is this frame's own
+        draw. With `only` (a pixel box holding the drawn box) the Y plane is rendered
+        inside that box alone; the rest of it is undefined."""
         w, h = self.w, self.h
         # sensor noise at this frame's gain: uniform, zero-mean, from a shifted bank field
         amp = noise_width(shot)
@@ -199,45 +215,36 @@ class SceneRenderer:
         field = bank[int(rng.integers(0, len(bank)))]
         oy, ox = (int(v_) for v_ in rng.integers(0, NOISE_PAD, 2))
         noise = field[oy : oy + h, ox : ox + w]
-        y = cv2.add(base_y, noise)
+        if only is None:
+            y = cv2.add(base_y, noise)
+        else:
+            y = np.empty_like(base_y)
+            a0, b0, a1, b1 = only
+            cv2.add(base_y[b0:b1, a0:a1], noise[b0:b1, a0:a1], dst=y[b0:b1, a0:a1])
         u, v = base_u.copy(), base_v.copy()
         g = shot.gain
-        boxes = []
-        drawn = None
-        if shot.fruit is not None:
-            boxes.append(self._fruit_box(shot))
-        if shot.leaf is not None:
-            boxes.append((0, 0, w, h))
-        if boxes:
-            x0 = min(b[0] for b in boxes)
-            y0 = min(b[1] for b in boxes)
-            x1 = max(b[2] for b in boxes)
-            y1 = max(b[3] for b in boxes)
-            if x1 - x0 >= 4 and y1 - y0 >= 4:
-                drawn = (x0, y0, x1, y1)
-                saved = y[y0:y1, x0:x1].copy()
-                # draw on the noiseless view, then give the box the frame's noise once
-                y[y0:y1, x0:x1] = cv2.add(base_y[y0:y1, x0:x1], amp // 2)
-                if shot.fruit is not None:
-                    self._fruit(y, u, v, shot, g)
-                if shot.leaf is not None:
-                    self._leaf(y, u, v, shot.leaf, g)
-                # the drawn things get this frame's noise too; the fingers stay in front
-                roi = y[y0:y1, x0:x1]
-                cv2.add(roi, noise[y0:y1, x0:x1], dst=roi)
-                cv2.subtract(roi, amp // 2, dst=roi)
-                cv2.copyTo(saved, fingers[y0:y1, x0:x1], roi)
-                cu, cv_ = (
-                    base_u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
-                    base_v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
-                )
-                m2 = fingers[y0:y1:2, x0:x1:2][: cu.shape[0], : cu.shape[1]]
-                cv2.copyTo(
-                    cu, m2, u[y0 // 2 : y0 // 2 + m2.shape[0], x0 // 2 : x0 // 2 + m2.shape[1]]
-                )
-                cv2.copyTo(
-                    cv_, m2, v[y0 // 2 : y0 // 2 + m2.shape[0], x0 // 2 : x0 // 2 + m2.shape[1]]
-                )
+        drawn = self.drawn_box(shot)
+        if drawn is not None:
+            x0, y0, x1, y1 = drawn
+            saved = y[y0:y1, x0:x1].copy()
+            # draw on the noiseless view, then give the box the frame's noise once
+            y[y0:y1, x0:x1] = cv2.add(base_y[y0:y1, x0:x1], amp // 2)
+            if shot.fruit is not None:
+                self._fruit(y, u, v, shot, g)
+            if shot.leaf is not None:
+                self._leaf(y, u, v, shot.leaf, g)
+            # the drawn things get this frame's noise too; the fingers stay in front
+            roi = y[y0:y1, x0:x1]
+            cv2.add(roi, noise[y0:y1, x0:x1], dst=roi)
+            cv2.subtract(roi, amp // 2, dst=roi)
+            cv2.copyTo(saved, fingers[y0:y1, x0:x1], roi)
+            cu, cv_ = (
+                base_u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+                base_v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+            )
+            m2 = fingers[y0:y1:2, x0:x1:2][: cu.shape[0], : cu.shape[1]]
+            cv2.copyTo(cu, m2, u[y0 // 2 : y0 // 2 + m2.shape[0], x0 // 2 : x0 // 2 + m2.shape[1]])
+            cv2.copyTo(cv_, m2, v[y0 // 2 : y0 // 2 + m2.shape[0], x0 // 2 : x0 // 2 + m2.shape[1]])
         return y, u, v, drawn
 
     def _fruit_box(self, shot: Shot) -> tuple[int, int, int, int]:
