@@ -9,11 +9,13 @@ encoder release the GIL, so they use the machine's other core); frames are publi
 order, a few frames behind capture, stamped as the real driver would stamp them.
 
 A frame is a JPEG of restart segments (`jpeg_segments`), and only the segments the fruit
-or a leaf is drawn in are encoded afresh each frame: the rest of the view (background,
-fingers, vignetting, at this gain, closing and white balance) comes from one of
-`BANK_FRAMES` whole frames encoded with their own noise when that view was first seen,
-drawn per segment for every frame. So every frame carries sensor noise and no two are
-alike, at the cost of encoding a fifth of a frame instead of all of it.
+or a leaf is drawn in are rendered and encoded afresh each frame: the rest of the view
+(background, fingers, vignetting, at this gain, closing step, noise and white balance)
+comes from one of `BANK_FRAMES` frames of that view without the fruit, each encoded with
+its own noise when the view was first seen, drawn per segment for every frame. A scene
+that holds still (the same Shot, bar its index) is composed the same way from its own
+first frames. So every frame carries sensor noise and no two are alike, at the cost of
+encoding about a fifth of a frame, or none of it, instead of all of it.
 """
 
 import dataclasses
@@ -147,54 +149,61 @@ class RealisticCameraPipeline:
             log_ns, publish_ns = self.stamps(t0)
             self.camera._publish_stamped(log_ns, publish_ns, frame)
 
-    def _encode_plain(self, shot: Shot, seed) -> tuple[bytes, None]:
+    def _encode_plain(self, shot: Shot, seed) -> tuple:
         """The frame in one piece, without restart segments (not for a bank)."""
         y, u, v, _ = self.renderer.render(shot, np.random.default_rng(seed))
-        return simplejpeg.encode_jpeg_yuv_planes(y, u, v, self.camera.quality, fastdct=True), None
+        jpeg = simplejpeg.encode_jpeg_yuv_planes(y, u, v, self.camera.quality, fastdct=True)
+        return jpeg, None, None
 
-    def _encode_whole(self, shot: Shot, seed) -> tuple[bytes, list[bytes]]:
-        """Every segment of the frame encoded from its own render (a bank frame)."""
-        y, u, v, _ = self.renderer.render(shot, np.random.default_rng(seed))
-        segments = self.jpeg.encode(yuv_to_bgr(y, u, v))
-        return self.jpeg.splice(segments), segments
+    def _encode_whole(self, shot: Shot, seed) -> tuple:
+        """A bank frame of the view: every segment of the view without the fruit and the
+        leaf, encoded with its own noise; the frame is that with them drawn on."""
+        rng = np.random.default_rng(seed)
+        view = dataclasses.replace(shot, fruit=None, leaf=None)
+        y, u, v, _ = self.renderer.render(view, rng)
+        own = self.jpeg.encode(yuv_to_bgr(y, u, v))
+        segments = self._draw_on(shot, rng, list(own))
+        return self.jpeg.splice(segments), segments, own
 
-    def _compose(self, seed, bank: tuple) -> tuple[bytes, list[bytes]]:
+    def _encode_changed(self, shot: Shot, seed, bank: tuple) -> tuple:
+        """Each segment from one of the view's bank frames, then the fruit and the leaf
+        drawn on (the bank frames were submitted earlier, so a worker has them or is
+        encoding them)."""
+        rng = np.random.default_rng(seed)
+        frames = [f.result()[2] for f in bank]
+        pick = rng.integers(0, len(frames), self.jpeg.count).tolist()
+        segments = self._draw_on(shot, rng, [frames[k][i] for i, k in enumerate(pick)])
+        return self.jpeg.splice(segments), segments, None
+
+    def _compose(self, seed, bank: tuple) -> tuple:
         """A frame of a scene seen before: each segment from one of its bank frames."""
         rng = np.random.default_rng(seed)
         frames = [f.result()[1] for f in bank]
         pick = rng.integers(0, len(frames), self.jpeg.count).tolist()
         segments = [frames[k][i] for i, k in enumerate(pick)]
-        return self.jpeg.splice(segments), segments
+        return self.jpeg.splice(segments), segments, None
 
-    def _encode_changed(self, shot: Shot, seed, bank: tuple) -> tuple[bytes, list[bytes]]:
-        """The segments the fruit or leaf is drawn in encoded afresh; every other one
-        drawn from the view's bank frames (they were submitted earlier, so a worker
-        has them or is encoding them)."""
-        rng = np.random.default_rng(seed)
+    def _draw_on(self, shot: Shot, rng, segments: list[bytes]) -> list[bytes]:
+        """`segments` with those the fruit and the leaf cover rendered and encoded afresh."""
         jp = self.jpeg
         drawn = self.renderer.drawn_box(shot)
-        cover = jp.cover(drawn) if drawn is not None else None
-        if cover is not None:  # the render's own draws come first, as in a bank frame
-            only = jp.pixels(*cover)
-            y, u, v, _ = self.renderer.render(shot, rng, only=only)
-        frames = [f.result()[1] for f in bank]
-        pick = rng.integers(0, len(frames), jp.count).tolist()
-        segments = [frames[k][i] for i, k in enumerate(pick)]
-        if cover is not None:
-            r0, c0, r1, c1 = cover
-            x0, y0, x1, y1 = only
-            fresh = jp.encode(
-                yuv_to_bgr(
-                    y[y0:y1, x0:x1],
-                    u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
-                    v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
-                )
+        if drawn is None:
+            return segments
+        r0, c0, r1, c1 = jp.cover(drawn)
+        x0, y0, x1, y1 = box = jp.pixels(r0, c0, r1, c1)
+        y, u, v, _ = self.renderer.render(shot, rng, only=box)
+        fresh = jp.encode(
+            yuv_to_bgr(
+                y[y0:y1, x0:x1],
+                u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+                v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
             )
-            width = c1 - c0
-            for r in range(r0, r1):
-                row = (r - r0) * width
-                segments[r * jp.cols + c0 : r * jp.cols + c1] = fresh[row : row + width]
-        return self.jpeg.splice(segments), segments
+        )
+        width = c1 - c0
+        for r in range(r0, r1):
+            row = (r - r0) * width
+            segments[r * jp.cols + c0 : r * jp.cols + c1] = fresh[row : row + width]
+        return segments
 
     def _shot(self) -> Shot:
         w, cam = self.world, self.camera
