@@ -38,6 +38,9 @@ class PlannedTrial(_Record):
     peak_acceleration_mm_s2: float
     planner: str
     specimen: dict[str, float | str] | None = Field(None, description="simulated rig only")
+    mount: Literal["fixed_point", "magnet"] | None = Field(
+        None, description="where the string is tied, for a protocol that draws it per trial"
+    )
 
 
 class ProtocolOrigin(_Record):

@@ -164,4 +164,6 @@ def trial_metadata(
     meta.update({k: f"{v:g}" for k, v in trial.pull.as_dict().items()})
     if trial.specimen:
         meta.update({f"specimen.{k}": f"{v:g}" for k, v in trial.specimen.items()})
+    if trial.mount:  # drawn for this trial (a mixed protocol)
+        meta["mount"] = trial.mount
     return meta

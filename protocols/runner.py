@@ -46,6 +46,7 @@ from protocols.requests import (
 )
 from protocols.results import RunFault, RunStopped, TrialResult, describe
 from protocols.schedule import Schedule, ScheduledTrial
+from protocols.spec import Mount
 from protocols.updates import (
     EventHappened,
     Level,
@@ -301,12 +302,17 @@ class TrialRunner(RunnerRequests):
     def seat(self, trial: ScheduledTrial) -> None:
         """The operator seats the tomato; the magnet holds whatever hangs from it."""
         self.set_phase("seating")
-        self.operator.seat(trial.index, self.spec.mount, lambda: self._confirm_seated(trial))
+        mount = self.mount_of(trial)
+        self.operator.seat(trial.index, mount, lambda: self._confirm_seated(trial, mount))
         self.rig.magnet.engage()
 
-    def _confirm_seated(self, trial: ScheduledTrial) -> None:
+    def mount_of(self, trial: ScheduledTrial) -> Mount:
+        """Where trial `trial`'s string is tied: drawn for it (`mixed`), or the protocol's."""
+        return trial.mount or ("magnet" if self.spec.mount == "magnet" else "fixed_point")
+
+    def _confirm_seated(self, trial: ScheduledTrial, mount: Mount) -> None:
         self._seated = False
-        self._notify(Prompt("seat", trial.index, self._specimen_id))
+        self._notify(Prompt("seat", trial.index, self._specimen_id, mount))
         self._idle_until(lambda: self._seated)
         self.session.journal.append("seated", trial=trial.index, specimen_id=self._specimen_id)
 
@@ -405,6 +411,10 @@ class TrialRunner(RunnerRequests):
             refused = (
                 f"the {self.spec.name} protocol has no release: its string is on a fixed point"
             )
+        elif self.trial_index and self.mount_of(self.schedule.trials[self.trial_index - 1]) != (
+            "magnet"
+        ):
+            refused = f"trial {self.trial_index} has its string on the fixed point: no release"
         elif self.phase != "pulling":
             refused = f"release works only while the arm pulls, not while {self.phase}"
         elif self._release_ns is not None:

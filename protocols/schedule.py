@@ -5,7 +5,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from acquisition import PlannedTrial
+from protocols.spec import Mount, TrialSpec
 from rig.config import RigConfig
+from rig.errors import ConfigError
 from rig.safety import motion_check
 from trajectories import PullParameters, Trajectory, draw_pulls, plan_line, pull_target
 
@@ -25,6 +27,7 @@ class ScheduledTrial:
     pull_trajectory: Trajectory = field(repr=False)
     return_trajectory: Trajectory = field(repr=False)
     specimen: dict | None = None
+    mount: Mount | None = None  # drawn for this trial (a `mixed` protocol); else None
 
     def as_record(self) -> PlannedTrial:
         t = self.pull_trajectory
@@ -37,6 +40,7 @@ class ScheduledTrial:
             peak_acceleration_mm_s2=round(t.peak_acceleration_mm_s2, 3),
             planner=t.planner,
             specimen=self.specimen,
+            mount=self.mount,
         )
 
 
@@ -50,13 +54,38 @@ class Schedule:
         return [t.as_record() for t in self.trials]
 
 
+def draw_mounts(seed: int, n: int, magnet_fraction: float) -> list[Mount]:
+    """Each trial's mount for a `mixed` protocol: round(n × `magnet_fraction`) trials on
+    the magnet, the rest on the fixed point, in an order drawn from the session seed (a
+    stream of its own: the pulls and the specimens draw what they drew before)."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
+    magnets = int(round(n * magnet_fraction))
+    order: list[Mount] = ["magnet"] * magnets + ["fixed_point"] * (n - magnets)
+    return [order[i] for i in rng.permutation(n)]
+
+
 def build_schedule(
-    config: RigConfig, protocol: str, n: int, seed: int, specimens: list[dict] | None = None
+    config: RigConfig,
+    protocol: str,
+    n: int,
+    seed: int,
+    specimens: list[dict] | None = None,
+    spec: TrialSpec | None = None,
 ) -> Schedule:
     """Draw and plan `n` trials; every motion is checked against the workspace here.
 
-    A LimitError here means no trial would have started.
+    `spec`, the protocol's, decides each trial's mount where it is `mixed`. A LimitError
+    here means no trial would have started.
     """
+    mounts: list[Mount | None] = [None] * n
+    if spec is not None and spec.mixed:
+        if config.is_simulated and config.sim.mount != "protocol":
+            raise ConfigError(
+                f"the {spec.name} protocol draws each trial's mount itself, but the rig "
+                f'file\'s [sim] mount = "{config.sim.mount}" would override it: set '
+                '[sim] mount = "protocol" (the default)'
+            )
+        mounts = list(draw_mounts(seed, n, spec.magnet_fraction))
     pull_rng, _ = seed_streams(seed)
     pulls = draw_pulls(pull_rng, config.pull.to_ranges(), n)
     home = config.motion.home.to_pose()
@@ -70,5 +99,6 @@ def build_schedule(
         )
         check(out)
         check(back)
-        trials.append(ScheduledTrial(i, pull, out, back, specimens[i - 1] if specimens else None))
+        specimen = specimens[i - 1] if specimens else None
+        trials.append(ScheduledTrial(i, pull, out, back, specimen, mounts[i - 1]))
     return Schedule(protocol, seed, trials)

@@ -148,7 +148,8 @@ def plan_session(
     config = _rig_file(rig, simulate).config
     seed = _seed(seed)
     spec = get_protocol(protocol)
-    return build_schedule(config, spec.name, _count(n), seed, _specimen_records(config, seed, n))
+    records = _specimen_records(config, seed, n)
+    return build_schedule(config, spec.name, _count(n), seed, records, spec.spec)
 
 
 def start_session(
@@ -193,7 +194,9 @@ def start_session(
     if wire is not None:
         config, person, specimens = wire.rig_config(), wire.operator, wire.specimens
         hardware = "wire-level simulators (fake xArm, pty board)"
-    schedule = build_schedule(config, registered.name, n, seed, _records(specimens))
+    schedule = build_schedule(
+        config, registered.name, n, seed, _records(specimens), registered.spec
+    )
     realtime = _paced(realtime, console or port is not None, config)
     built = _with_truth(build_rig(config, seed, specimens, realtime=realtime, person=person), wire)
     operator = _operator(registered, built, console)
@@ -257,7 +260,7 @@ def resume_session(
         if wire is not None:
             config, person, specimens = wire.rig_config(), wire.operator, wire.specimens
         schedule = build_schedule(
-            config, registered.name, record.n, record.seed, _records(specimens)
+            config, registered.name, record.n, record.seed, _records(specimens), registered.spec
         )
         if schedule.as_record() != record.schedule:
             raise ConfigError(
@@ -303,9 +306,7 @@ def resume_session(
     except BaseException:
         exit_stack.close()
         raise
-    return SessionRun(
-        built, runner, session, schedule, resumed=plan, live=view, _exit=exit_stack
-    )
+    return SessionRun(built, runner, session, schedule, resumed=plan, live=view, _exit=exit_stack)
 
 
 def recover_session(path: str | Path) -> list[RecoveredTrial]:

@@ -16,6 +16,10 @@ if TYPE_CHECKING:
 # where the person ties the string each trial: a fixed point on the stand, or the
 # electromagnetic quick release that the operator (or the plan) fires
 Mount = Literal["fixed_point", "magnet"]
+# a protocol's mount: one for every trial, or `mixed`: drawn per trial from the session
+# seed (`protocols.schedule.draw_mounts`) and recorded in the schedule
+MountPlan = Literal["fixed_point", "magnet", "mixed"]
+MOUNT_WORDS: dict[str, str] = {"fixed_point": "the fixed point", "magnet": "the release magnet"}
 Plan = Callable[["TrialContext"], None]
 
 
@@ -27,7 +31,10 @@ class TrialSpec:
         name: what `rig run --protocol` takes and `session.json` records.
         summary: one line for `rig protocols`.
         plan: runs one trial (`TrialContext` offers every step it may take).
-        mount: where the string is tied; only a protocol on the `magnet` has a release.
+        mount: where the string is tied; the release fires only in a trial on the
+            `magnet`. `mixed`: each trial's mount is drawn (`magnet_fraction` of them on
+            the magnet, the rest on the fixed point) and the operator is told it.
+        magnet_fraction: the share of a `mixed` protocol's trials on the magnet.
         operator_steps: what a person does at the real rig each trial; a protocol that
             lists any refuses to run headless on the real rig.
     """
@@ -35,13 +42,19 @@ class TrialSpec:
     name: str
     summary: str
     plan: Plan
-    mount: Mount = "fixed_point"
+    mount: MountPlan = "fixed_point"
     operator_steps: tuple[str, ...] = ("seat the tomato",)
+    magnet_fraction: float = 0.5
 
     @property
     def release_allowed(self) -> bool:
-        """Whether the release magnet may fire in this protocol's trials."""
-        return self.mount == "magnet"
+        """Whether the release magnet may fire in any of this protocol's trials."""
+        return self.mount != "fixed_point"
+
+    @property
+    def mixed(self) -> bool:
+        """Whether each trial's mount is drawn (and recorded) rather than the protocol's."""
+        return self.mount == "mixed"
 
     @property
     def needs_person(self) -> bool:

@@ -61,6 +61,7 @@ class Prompt:
     kind: Literal["seat"]
     trial: int
     specimen_id: str = ""
+    mount: str = ""  # where to tie the string: "fixed_point" or "magnet"
 
 
 @dataclass(frozen=True)

@@ -313,9 +313,11 @@ class SimWorldConfig(_Section):
     """
 
     profile: Literal["realistic", "ideal"] = "realistic"
-    # where the operator ties the string: as the protocol says (fixed point for slip,
-    # magnet for pick); `mixed`: per trial, drawn and recorded (magnet with
-    # `mixed_magnet_fraction`); `plant`: a fruit on its plant, no string
+    # where the operator ties the string: as the protocol's trial says (fixed point for
+    # slip, magnet for pick, drawn per trial for the mixed protocol); `plant`: a fruit on
+    # its plant, no string; `mixed` (superseded by the mixed protocol, kept so that
+    # sessions recorded with it resume): the world draws each trial's mount (magnet with
+    # `mixed_magnet_fraction`) into the specimen, overriding the protocol's
     mount: Literal["protocol", "mixed", "plant"] = "protocol"
     mixed_magnet_fraction: float = Field(0.5, ge=0, le=1)
     # the rig's parts (IMU biases, FSR parts, finger stiffness, lens...): the same for

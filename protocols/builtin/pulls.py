@@ -1,10 +1,14 @@
-"""`slip` and `pick`: the paper's two protocols, one trial plan with the string in two places.
+"""`slip`, `pick` and `mixed`: the paper's two protocols, one plan with the string in two places.
 
 `slip` ties the string to a fixed point on the stand: the pull builds tension until it
 exceeds what the grip's friction holds, the fruit slides and, mostly, leaves the fingers.
 `pick` hangs it from the electromagnetic quick release, which the operator fires when the
 tension is high: most trials end as successful picks. What happens is the fruit's doing;
-the plan is the same.
+the plan is the same. `mixed` draws, per trial, which of the two the string is tied to
+(half the trials each, in an order drawn from the session seed and recorded in the
+schedule), so one session holds slips and picks: a dataset split by session is then not
+split by protocol. The console tells the person where to tie it before each trial, and
+the release fires only in the magnet's trials.
 """
 
 from protocols.context import TrialContext
@@ -41,4 +45,16 @@ PICK = TrialSpec(
     plan=pull_trial,
     mount="magnet",
     operator_steps=("seat the tomato", "fire the release"),
+)
+
+MIXED = TrialSpec(
+    name="mixed",
+    summary="string on the fixed point or the magnet, drawn per trial: slips and picks",
+    plan=pull_trial,
+    mount="mixed",
+    operator_steps=(
+        "tie the string where the console says (fixed point or release magnet)",
+        "seat the tomato",
+        "fire the release in the magnet's trials",
+    ),
 )

@@ -21,6 +21,7 @@ from textual.widgets import Button, Header, Input, Static
 from protocols.console import panels
 from protocols.console.live import TRACES, LiveTraces
 from protocols.console.plot import TracePlot
+from protocols.spec import MOUNT_WORDS
 from protocols.updates import (
     EventHappened,
     Notice,
@@ -352,9 +353,11 @@ class OperatorConsole(App):
             )
         elif self.prompt is not None:
             tomato = escape(self.prompt.specimen_id) or "none declared (t)"
+            where = MOUNT_WORDS.get(self.prompt.mount)
+            tie = f"its string on [b]{where}[/], " if where else ""
             text = (
                 f"[b]Seat the tomato for trial {self.prompt.trial}[/] between the open "
-                f"fingers, then press [b]Enter[/].   tomato: {tomato}"
+                f"fingers, {tie}then press [b]Enter[/].   tomato: {tomato}"
             )
         elif self.phase == "paused":
             text = "[b]paused[/] after the trial: [b]p[/] goes on, [b]t[/] declares a new tomato"

@@ -339,3 +339,24 @@ def test_at_80_by_24_every_trace_and_label_is_on_screen(tmp_path):
         assert seen[f"label-{name}"], name
     for key, (_label, short) in OperatorConsole.BUTTONS.items():
         assert seen[key] and seen[f"{key} label"] == short, key
+
+
+def test_the_seat_prompt_says_where_to_tie_the_string_in_a_mixed_session(tmp_path):
+    prepared = quick_run(tmp_path, "mixed", n=2, seed=5, realtime=False)
+    runner, rig = prepared.runner, prepared.rig
+    runner.operator = PersonAtConsole(rig.person, confirms_seating=True)
+    prompts = {}
+
+    async def scenario(app, pilot):
+        for k in (1, 2):
+            await until(lambda k=k: app.prompt is not None and app.prompt.trial == k)
+            await until(lambda k=k: f"trial {k}" in str(app.query_one("#prompt").render()))
+            prompts[k] = str(app.query_one("#prompt").render())
+            press(app, "enter")
+
+    app = drive(prepared, scenario)
+    assert app.error is None
+    words = {"fixed_point": "the fixed point", "magnet": "the release magnet"}
+    for trial in prepared.schedule.trials:
+        assert f"its string on {words[trial.mount]}" in prompts[trial.index]
+    assert {t.mount for t in prepared.schedule.trials} == {"fixed_point", "magnet"}
