@@ -14,7 +14,9 @@ Every protocol is measured three times in the same run:
   must not be slower than);
 * ideal, cache off - `rig.camera.cache_frames = False`: every frame rendered and encoded.
 
-For each it reports the wall seconds of the run (connect .. close; `start_session`, which
+For each it reports the CPU time per simulated second on the world's (main) thread and on
+every other thread (camera workers, recorder), which do not depend on how loaded the
+machine is, the wall seconds of the run (connect .. close; `start_session`, which
 draws and plans the schedule, is timed separately; an untimed one-trial warm-up run goes
 first so that lazy imports are not counted), the simulated seconds (the session
 clock at the end; it starts at 0), the recorded seconds (the sum of the trials'
@@ -81,6 +83,7 @@ def run_once(protocol: str, trials: int, seed: int, mode: str) -> dict:
 
             camera._render = counting_render
         t1 = time.perf_counter()
+        cpu1, main1 = time.process_time(), time.thread_time()
         rig.connect()
         try:
             results = prepared.runner.run()
@@ -88,11 +91,17 @@ def run_once(protocol: str, trials: int, seed: int, mode: str) -> dict:
             problems = rig.close()
             prepared.close()
         wall_s = time.perf_counter() - t1
+        main_cpu_s = time.thread_time() - main1
+        other_cpu_s = time.process_time() - cpu1 - main_cpu_s
         simulated_s = rig.clock.now_ns() / 1e9
     recorded_s = sum(r.duration_s for r in results)
     frames = sum(r.stats.messages.get("/camera/image", 0) for r in results)
+    made = {}
     if mode == "realistic":
-        renders[0] = frames  # every frame is rendered and encoded
+        # frames composed from encoded segments alone render nothing; the rest render and
+        # encode the fruit's segments (changed), a whole view (whole) or all of it (plain)
+        made = dict(camera._pipeline.frames)
+        renders[0] = frames - made["composed"]
     messages = sum(sum(r.stats.messages.values()) for r in results)
     dropped = sum(sum(r.stats.dropped.values()) for r in results)
     per_trial_s = (prepare_s + wall_s) / trials
@@ -111,9 +120,14 @@ def run_once(protocol: str, trials: int, seed: int, mode: str) -> dict:
         "simulated_s": round(simulated_s, 3),
         "recorded_s": round(recorded_s, 3),
         "x_realtime_simulated": round(simulated_s / wall_s, 2),
+        # CPU per simulated second: the world's thread, and every other thread (the
+        # camera's workers, the recorder's writer): what the run costs whatever the load
+        "cpu_main_ms_per_sim_s": round(main_cpu_s / simulated_s * 1000, 1),
+        "cpu_other_ms_per_sim_s": round(other_cpu_s / simulated_s * 1000, 1),
         "x_realtime_recorded": round(recorded_s / wall_s, 2),
         "frames": frames,
         "frames_rendered": renders[0],
+        "realistic_frames": made,
         "messages": messages,
         "dropped": dropped,
         "problems": problems,
@@ -158,6 +172,8 @@ def main(argv=None) -> int:
         trials = sum(r["trials"] for r in rs)
         slip = [r for r in rs if r["protocol"] == "slip"]
         x = sim / wall
+        cpu_main = sum(r["cpu_main_ms_per_sim_s"] * r["simulated_s"] for r in rs) / sim
+        cpu_other = sum(r["cpu_other_ms_per_sim_s"] * r["simulated_s"] for r in rs) / sim
         totals[mode] = {
             "trials": trials,
             "prepare_s": round(prep, 3),
@@ -166,6 +182,8 @@ def main(argv=None) -> int:
             "recorded_s": round(rec, 3),
             "x_realtime_simulated": round(x, 2),
             "x_realtime_recorded": round(rec / wall, 2),
+            "cpu_main_ms_per_sim_s": round(cpu_main, 1),
+            "cpu_other_ms_per_sim_s": round(cpu_other, 1),
             "frames": sum(r["frames"] for r in rs),
             "frames_rendered": sum(r["frames_rendered"] for r in rs),
             f"extrapolated_{SESSION_TRIALS}_trials_wall_s": round(
@@ -207,6 +225,11 @@ def main(argv=None) -> int:
             f"{t[f'extrapolated_{SESSION_TRIALS}_trials_wall_s']:8.0f}s"
         )
     print()
+    for name, t in totals.items():
+        print(
+            f"{name}: CPU per simulated second {t['cpu_main_ms_per_sim_s']:.1f} ms on the "
+            f"world's thread, {t['cpu_other_ms_per_sim_s']:.1f} ms on the others"
+        )
     print("50 trials = wall time (prepare + run) per trial x 50; 'encoded' = frames rendered")
     print(f"realistic / ideal with cache, x real time (same run): {ratio:.3f}")
     for name, t in totals.items():

@@ -92,6 +92,9 @@ class RealisticCameraPipeline:
         self._views: dict[tuple, list] = {}
         self._scenes: dict[Shot, list] = {}
         self._last_view = None
+        # frames by how they were made (for bench/bench_sim.py): composed from a bank
+        # only, the fruit's segments encoded on a bank, whole (a bank frame), in one piece
+        self.frames = dict.fromkeys(("composed", "changed", "whole", "plain"), 0)
         self._pending: deque = deque()
         self._pool: ThreadPoolExecutor | None = None
         self._index = 0
@@ -128,18 +131,20 @@ class RealisticCameraPipeline:
         settled, self._last_view = view == self._last_view, view
         frames = _bank(self._scenes, scene, BANK_SCENES)
         if len(frames) >= BANK_FRAMES:
-            future = self._pool.submit(self._compose, seed, tuple(frames))
+            kind, future = "composed", self._pool.submit(self._compose, seed, tuple(frames))
         else:
             views = _bank(self._views, view, BANK_VIEWS)
             if len(views) >= BANK_FRAMES:
+                kind = "changed"
                 future = self._pool.submit(self._encode_changed, shot, seed, tuple(views))
                 frames.append(future)
             elif settled:
-                future = self._pool.submit(self._encode_whole, shot, seed)
+                kind, future = "whole", self._pool.submit(self._encode_whole, shot, seed)
                 views.append(future)
                 frames.append(future)
             else:
-                future = self._pool.submit(self._encode_plain, shot, seed)
+                kind, future = "plain", self._pool.submit(self._encode_plain, shot, seed)
+        self.frames[kind] += 1
         self._pending.append((t_ns, future))
         while len(self._pending) > self.cfg.pipeline_frames:
             t0, future = self._pending.popleft()
