@@ -8,7 +8,9 @@ in the main thread: `start_session`, `rig.connect()`, `runner.run()`, `rig.close
 Every protocol is measured three times in the same run:
 
 * realistic - the default world (`[sim] profile = "realistic"`): every frame different
-  (fresh sensor noise, exposure and balance), rendered and encoded on worker threads;
+  (fresh sensor noise, exposure and balance), made on worker threads from JPEG restart
+  segments: the fruit's rendered and encoded, the rest drawn from noisy frames of the
+  same view (`rig/sim/twins/camera_real.py`); "encoded" counts frames that rendered;
 * ideal, cache on - the first, clean world: its camera reuses the JPEG bytes of a scene
   that has not changed since it was last rendered (the baseline the realistic world
   must not be slower than);
