@@ -14,11 +14,12 @@ if TYPE_CHECKING:
     from protocols.context import TrialContext
 
 # where the person ties the string each trial: a fixed point on the stand, or the
-# electromagnetic quick release that the operator (or the plan) fires
-Mount = Literal["fixed_point", "magnet"]
-# a protocol's mount: one for every trial, or `mixed`: drawn per trial from the session
-# seed (`protocols.schedule.draw_mounts`) and recorded in the schedule
-MountPlan = Literal["fixed_point", "magnet", "mixed"]
+# electromagnetic quick release that the operator (or the plan) fires; `plant`: no string
+# and no magnet, a fruit on a plant that the operator brings the gripper to
+Mount = Literal["fixed_point", "magnet", "plant"]
+# a protocol's mount: one for every trial, or `mixed`: drawn per trial (fixed point or
+# magnet) from the session seed (`protocols.schedule.draw_mounts`), recorded in the schedule
+MountPlan = Literal["fixed_point", "magnet", "plant", "mixed"]
 MOUNT_WORDS: dict[str, str] = {"fixed_point": "the fixed point", "magnet": "the release magnet"}
 Plan = Callable[["TrialContext"], None]
 
@@ -32,8 +33,9 @@ class TrialSpec:
         summary: one line for `rig protocols`.
         plan: runs one trial (`TrialContext` offers every step it may take).
         mount: where the string is tied; the release fires only in a trial on the
-            `magnet`. `mixed`: each trial's mount is drawn (`magnet_fraction` of them on
-            the magnet, the rest on the fixed point) and the operator is told it.
+            `magnet`; `plant`: a fruit on a plant (on the simulated rig, the plant
+            world); `mixed`: each trial's mount is drawn (`magnet_fraction` of them on the
+            magnet, the rest on the fixed point) and the operator is told it.
         magnet_fraction: the share of a `mixed` protocol's trials on the magnet.
         operator_steps: what a person does at the real rig each trial; a protocol that
             lists any refuses to run headless on the real rig.
@@ -49,7 +51,7 @@ class TrialSpec:
     @property
     def release_allowed(self) -> bool:
         """Whether the release magnet may fire in any of this protocol's trials."""
-        return self.mount != "fixed_point"
+        return self.mount in ("magnet", "mixed")
 
     @property
     def mixed(self) -> bool:

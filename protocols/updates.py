@@ -7,6 +7,7 @@ and must return at once; the console only queues them for its own timer.
 from dataclasses import dataclass, field
 from typing import Literal
 
+from protocols.live import Decision
 from protocols.requests import CHOICES, Choice
 from protocols.results import TrialResult
 
@@ -47,6 +48,15 @@ class EventHappened:
 
 
 @dataclass(frozen=True)
+class GraspStateChanged:
+    """The online classifier decided on a new /board sample (`changed`: a new state)."""
+
+    trial: int
+    decision: Decision
+    changed: bool
+
+
+@dataclass(frozen=True)
 class Notice:
     """A line for the operator."""
 
@@ -58,7 +68,7 @@ class Notice:
 class Prompt:
     """The runner waits for a person to do `kind` (seat the tomato) and confirm."""
 
-    kind: Literal["seat"]
+    kind: Literal["seat", "teach"]
     trial: int
     specimen_id: str = ""
     mount: str = ""  # where to tie the string: "fixed_point" or "magnet"
@@ -97,6 +107,7 @@ Update = (
     PhaseChanged
     | TrialStarted
     | EventHappened
+    | GraspStateChanged
     | Notice
     | Prompt
     | Question

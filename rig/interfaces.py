@@ -107,6 +107,9 @@ class Arm(Stream, Protocol):
 
     def pose(self) -> Pose: ...
 
+    def free_drive(self, on: bool) -> None:
+        """Manual mode on (the operator moves the arm by hand) or off (ready to move)."""
+
 
 @runtime_checkable
 class DigitalOutput(Device, Protocol):
@@ -118,6 +121,19 @@ class DigitalOutput(Device, Protocol):
 
     @property
     def engaged(self) -> bool: ...
+
+
+class PressureRegulator(Device, Protocol):
+    """An analogue output setting the gripper's supply pressure: `[outputs.pressure]`.
+
+    The setting is a fraction of the rig's working pressure (1.0: as without a
+    regulator); a rig file bounds it (`max_fraction`) and names its safe setting.
+    """
+
+    def set_fraction(self, fraction: float) -> None: ...
+
+    @property
+    def fraction(self) -> float: ...
 
 
 @runtime_checkable
