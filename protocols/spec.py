@@ -17,6 +17,10 @@ if TYPE_CHECKING:
 # electromagnetic quick release that the operator (or the plan) fires; `plant`: no string
 # and no magnet, a fruit on a plant that the operator brings the gripper to
 Mount = Literal["fixed_point", "magnet", "plant"]
+# a protocol's mount: one for every trial, or `mixed`: drawn per trial (fixed point or
+# magnet) from the session seed (`protocols.schedule.draw_mounts`), recorded in the schedule
+MountPlan = Literal["fixed_point", "magnet", "plant", "mixed"]
+MOUNT_WORDS: dict[str, str] = {"fixed_point": "the fixed point", "magnet": "the release magnet"}
 Plan = Callable[["TrialContext"], None]
 
 
@@ -28,8 +32,11 @@ class TrialSpec:
         name: what `rig run --protocol` takes and `session.json` records.
         summary: one line for `rig protocols`.
         plan: runs one trial (`TrialContext` offers every step it may take).
-        mount: where the string is tied; only a protocol on the `magnet` has a release;
-            `plant`: a fruit on a plant (on the simulated rig, the plant world).
+        mount: where the string is tied; the release fires only in a trial on the
+            `magnet`; `plant`: a fruit on a plant (on the simulated rig, the plant
+            world); `mixed`: each trial's mount is drawn (`magnet_fraction` of them on the
+            magnet, the rest on the fixed point) and the operator is told it.
+        magnet_fraction: the share of a `mixed` protocol's trials on the magnet.
         operator_steps: what a person does at the real rig each trial; a protocol that
             lists any refuses to run headless on the real rig.
     """
@@ -37,13 +44,19 @@ class TrialSpec:
     name: str
     summary: str
     plan: Plan
-    mount: Mount = "fixed_point"
+    mount: MountPlan = "fixed_point"
     operator_steps: tuple[str, ...] = ("seat the tomato",)
+    magnet_fraction: float = 0.5
 
     @property
     def release_allowed(self) -> bool:
-        """Whether the release magnet may fire in this protocol's trials."""
-        return self.mount == "magnet"
+        """Whether the release magnet may fire in any of this protocol's trials."""
+        return self.mount in ("magnet", "mixed")
+
+    @property
+    def mixed(self) -> bool:
+        """Whether each trial's mount is drawn (and recorded) rather than the protocol's."""
+        return self.mount == "mixed"
 
     @property
     def needs_person(self) -> bool:

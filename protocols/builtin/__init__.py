@@ -2,6 +2,15 @@
 
 from protocols.builtin.assist import PICK_ASSIST, assist_trial
 from protocols.builtin.plant import PLANT, plant_trial
-from protocols.builtin.pulls import PICK, SLIP, pull_trial
+from protocols.builtin.pulls import MIXED, PICK, SLIP, pull_trial
 
-__all__ = ["PICK", "PICK_ASSIST", "PLANT", "SLIP", "assist_trial", "plant_trial", "pull_trial"]
+__all__ = [
+    "MIXED",
+    "PICK",
+    "PICK_ASSIST",
+    "PLANT",
+    "SLIP",
+    "assist_trial",
+    "plant_trial",
+    "pull_trial",
+]

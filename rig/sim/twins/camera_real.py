@@ -7,8 +7,18 @@ exposure in gain steps, grey-world white balance with a lag, the exposure time t
 motion blur and noise). Rendering and JPEG encoding run on worker threads (OpenCV and the
 encoder release the GIL, so they use the machine's other core); frames are published in
 order, a few frames behind capture, stamped as the real driver would stamp them.
+
+A frame is a JPEG of restart segments (`jpeg_segments`), and only the segments the fruit
+or a leaf is drawn in are rendered and encoded afresh each frame: the rest of the view
+(background, fingers, vignetting, at this gain, closing step, noise and white balance)
+comes from one of `BANK_FRAMES` frames of that view without the fruit, each encoded with
+its own noise when the view was first seen, drawn per segment for every frame. A scene
+that holds still (the same Shot, bar its index) is composed the same way from its own
+first frames. So every frame carries sensor noise and no two are alike, at the cost of
+encoding about a fifth of a frame, or none of it, instead of all of it.
 """
 
+import dataclasses
 import math
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
@@ -17,6 +27,7 @@ import numpy as np
 import simplejpeg
 
 from rig.samples import CameraFrame
+from rig.sim.twins.jpeg_segments import SegmentedJpeg
 from rig.sim.twins.latency import CameraDelays
 from rig.sim.twins.scene import (
     CAMERA_DROP_MM,
@@ -25,7 +36,25 @@ from rig.sim.twins.scene import (
     SEAT_DISTANCE_MM,
     SceneRenderer,
     Shot,
+    base_key,
+    yuv_to_bgr,
 )
+
+# whole frames encoded per view (gain step, closing, noise width, white balance), from
+# whose segments the unchanging part of every later frame of that view is drawn
+BANK_FRAMES = 4
+BANK_VIEWS = 64  # views kept; the oldest goes first
+BANK_SCENES = 128  # scenes (a view with the fruit and leaf where they are) kept
+
+
+def _bank(banks: dict, key, limit: int) -> list:
+    """The bank of `key` (the futures of its frames), made empty if new."""
+    bank = banks.get(key)
+    if bank is None:
+        if len(banks) >= limit:
+            del banks[next(iter(banks))]
+        bank = banks[key] = []
+    return bank
 
 
 class RealisticCameraPipeline:
@@ -57,6 +86,15 @@ class RealisticCameraPipeline:
             float(self.renderer.bg_v.mean()) - 128,
         )
         self._last_centre: tuple[float, float] | None = None
+        self.jpeg = SegmentedJpeg(camera.width, camera.height, camera.quality)
+        # per view, the futures of its bank's whole frames; decided on the world's thread
+        # (so the same seed gives the same bytes however the workers are scheduled)
+        self._views: dict[tuple, list] = {}
+        self._scenes: dict[Shot, list] = {}
+        self._last_view: tuple | None = None
+        # frames by how they were made (for bench/bench_sim.py): composed from a bank
+        # only, the fruit's segments encoded on a bank, whole (a bank frame), in one piece
+        self.frames = dict.fromkeys(("composed", "changed", "whole", "plain"), 0)
         self._pending: deque = deque()
         self._pool: ThreadPoolExecutor | None = None
         self._index = 0
@@ -85,18 +123,94 @@ class RealisticCameraPipeline:
         pool = self.start()
         shot = self._shot()
         seed = (self.world.seed, self.world.trial_index, shot.index)
-        self._pending.append((t_ns, pool.submit(self._encode, shot, seed)))
+        # a scene (everything the frame draws, bar its noise) seen BANK_FRAMES times is
+        # composed from those frames' segments; a new one encodes where the fruit and the
+        # leaf are, on a bank of its view; a new view encodes the whole frame
+        # (a view that has just changed, as while the fingers close, is likely not to be
+        # seen again: it is encoded in one piece, the cheapest way, and not banked)
+        scene = dataclasses.replace(shot, index=0)
+        view = base_key(shot)
+        settled, self._last_view = view == self._last_view, view
+        frames = _bank(self._scenes, scene, BANK_SCENES)
+        if len(frames) >= BANK_FRAMES:
+            kind, future = "composed", pool.submit(self._compose, seed, tuple(frames))
+        else:
+            views = _bank(self._views, view, BANK_VIEWS)
+            if len(views) >= BANK_FRAMES:
+                kind = "changed"
+                future = pool.submit(self._encode_changed, shot, seed, tuple(views))
+                frames.append(future)
+            elif settled:
+                kind, future = "whole", pool.submit(self._encode_whole, shot, seed)
+                views.append(future)
+                frames.append(future)
+            else:
+                kind, future = "plain", pool.submit(self._encode_plain, shot, seed)
+        self.frames[kind] += 1
+        self._pending.append((t_ns, future))
         while len(self._pending) > self.cfg.pipeline_frames:
             t0, future = self._pending.popleft()
             frame = CameraFrame(
-                jpeg=future.result(), width=self.camera.width, height=self.camera.height
+                jpeg=future.result()[0], width=self.camera.width, height=self.camera.height
             )
             log_ns, publish_ns = self.stamps(t0)
             self.camera._publish_stamped(log_ns, publish_ns, frame)
 
-    def _encode(self, shot: Shot, seed) -> bytes:
-        y, u, v = self.renderer.render(shot, np.random.default_rng(seed))
-        return simplejpeg.encode_jpeg_yuv_planes(y, u, v, self.camera.quality, fastdct=True)
+    def _encode_plain(self, shot: Shot, seed) -> tuple:
+        """The frame in one piece, without restart segments (not for a bank)."""
+        y, u, v, _ = self.renderer.render(shot, np.random.default_rng(seed))
+        jpeg = simplejpeg.encode_jpeg_yuv_planes(y, u, v, self.camera.quality, fastdct=True)
+        return jpeg, None, None
+
+    def _encode_whole(self, shot: Shot, seed) -> tuple:
+        """A bank frame of the view: every segment of the view without the fruit and the
+        leaf, encoded with its own noise; the frame is that with them drawn on."""
+        rng = np.random.default_rng(seed)
+        view = dataclasses.replace(shot, fruit=None, leaf=None)
+        y, u, v, _ = self.renderer.render(view, rng)
+        own = self.jpeg.encode(yuv_to_bgr(y, u, v))
+        segments = self._draw_on(shot, rng, list(own))
+        return self.jpeg.splice(segments), segments, own
+
+    def _encode_changed(self, shot: Shot, seed, bank: tuple) -> tuple:
+        """Each segment from one of the view's bank frames, then the fruit and the leaf
+        drawn on (the bank frames were submitted earlier, so a worker has them or is
+        encoding them)."""
+        rng = np.random.default_rng(seed)
+        frames = [f.result()[2] for f in bank]
+        pick = rng.integers(0, len(frames), self.jpeg.count).tolist()
+        segments = self._draw_on(shot, rng, [frames[k][i] for i, k in enumerate(pick)])
+        return self.jpeg.splice(segments), segments, None
+
+    def _compose(self, seed, bank: tuple) -> tuple:
+        """A frame of a scene seen before: each segment from one of its bank frames."""
+        rng = np.random.default_rng(seed)
+        frames = [f.result()[1] for f in bank]
+        pick = rng.integers(0, len(frames), self.jpeg.count).tolist()
+        segments = [frames[k][i] for i, k in enumerate(pick)]
+        return self.jpeg.splice(segments), segments, None
+
+    def _draw_on(self, shot: Shot, rng, segments: list[bytes]) -> list[bytes]:
+        """`segments` with those the fruit and the leaf cover rendered and encoded afresh."""
+        jp = self.jpeg
+        drawn = self.renderer.drawn_box(shot)
+        if drawn is None:
+            return segments
+        r0, c0, r1, c1 = jp.cover(drawn)
+        x0, y0, x1, y1 = box = jp.pixels(r0, c0, r1, c1)
+        y, u, v, _ = self.renderer.render(shot, rng, only=box)
+        fresh = jp.encode(
+            yuv_to_bgr(
+                y[y0:y1, x0:x1],
+                u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+                v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+            )
+        )
+        width = c1 - c0
+        for r in range(r0, r1):
+            row = (r - r0) * width
+            segments[r * jp.cols + c0 : r * jp.cols + c1] = fresh[row : row + width]
+        return segments
 
     def _shot(self) -> Shot:
         w, cam = self.world, self.camera
@@ -166,11 +280,20 @@ class RealisticCameraPipeline:
             max(1.0, self.gain)
         )
         self._index += 1
+        # to what the renderer resolves (whole pixels, its closing step), so that a scene
+        # that holds still is the same Shot, bar its index, frame after frame
+        if fruit is not None:
+            cx, cy, r, ry, ang, hue, sat, albedo, calyx = fruit
+            if calyx is not None:
+                calyx = (round(calyx[0]), round(calyx[1]), round(calyx[2], 2))
+            fruit = (round(cx), round(cy), round(r), round(ry), ang, hue, sat, albedo, calyx)
+        if leaf is not None:
+            leaf = (round(leaf[0]), round(leaf[1]), round(leaf[2]), round(leaf[3]), leaf[4])
         return Shot(
             self._index,
             fruit,
-            blur,
-            closing,
+            (round(blur[0]), round(blur[1])),
+            round(closing * 50) / 50,
             leaf,
             self.gain,
             (int(round(self.wb[0])), int(round(self.wb[1]))),

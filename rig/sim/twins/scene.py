@@ -56,6 +56,26 @@ def _hsv_to_bgr(h: float, s: float, v: float) -> tuple[float, float, float]:
     return float(b), float(g), float(r)
 
 
+def noise_width(shot: Shot) -> int:
+    """The width (DN) of the frame's uniform sensor noise: σ = width / √12."""
+    return max(1, int(round(shot.noise_sigma * math.sqrt(12))))
+
+
+def base_key(shot: Shot) -> tuple:
+    """What the frame's view without the fruit and the leaf depends on: the gain step,
+    the fingers' closing, the noise's width and the white balance."""
+    return (int(round(shot.gain * 200)), int(round(shot.closing * 50)), noise_width(shot), shot.wb)
+
+
+def yuv_to_bgr(y: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """JPEG's full-range YCbCr 4:2:0 planes as BGR pixels (chroma repeated per 2×2), so
+    that an encoder's own conversion and 2×2 averaging give the planes back."""
+    h, w = y.shape
+    cr = cv2.resize(v, (w, h), interpolation=cv2.INTER_NEAREST)
+    cb = cv2.resize(u, (w, h), interpolation=cv2.INTER_NEAREST)
+    return cv2.cvtColor(cv2.merge((y, cr, cb)), cv2.COLOR_YCrCb2BGR)
+
+
 class SceneRenderer:
     """Renders `Shot`s of one session's lab into YUV planes (thread-safe per call)."""
 
@@ -128,17 +148,17 @@ class SceneRenderer:
         img *= vignette[:, :, None] * self.tint[None, None, :]
         return np.clip(img, 0, 255).astype(np.uint8)
 
-    def _base(self, shot: Shot, amp: int):
+    def _base(self, shot: Shot):
         """The background at this gain with the fingers at this closing, lowered by half
         the noise's width (the noise is added on top), and the fingers' mask; the U and
         V planes at this white balance. Kept per (gain step, closing, noise, balance)."""
-        key = (int(round(shot.gain * 200)), int(round(shot.closing * 50)), amp, shot.wb)
+        key = base_key(shot)
         with self._lock:
             hit = self._bases.get(key)
         if hit is not None:
             return hit
         w, h, g = self.w, self.h, key[0] / 200.0
-        closing = key[1] / 50.0
+        closing, amp = key[1] / 50.0, key[2]
         y = np.clip(self.bg_y * g - amp // 2, 0, 255).astype(np.uint8)
         du, dv = shot.wb
         # OpenCV takes a number as a Scalar here; its stubs type that argument as an array
@@ -169,52 +189,65 @@ class SceneRenderer:
             self._bases[key] = hit
         return hit
 
-    def render(self, shot: Shot, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
-        """The Y, U, V planes of `shot`; `rng` is this frame's own draw."""
-        w, h = self.w, self.h
-        # sensor noise at this frame's gain: uniform, zero-mean, from a shifted bank field
-        amp = max(1, int(round(shot.noise_sigma * math.sqrt(12))))
-        base_y, base_u, base_v, fingers = self._base(shot, amp)
-        bank = self._noise_at(amp)
-        field = bank[int(rng.integers(0, len(bank)))]
-        oy, ox = (int(v_) for v_ in rng.integers(0, NOISE_PAD, 2))
-        noise = field[oy : oy + h, ox : ox + w]
-        y = cv2.add(base_y, noise)
-        u, v = base_u.copy(), base_v.copy()
-        g = shot.gain
+    def drawn_box(self, shot: Shot) -> tuple[int, int, int, int] | None:
+        """The pixel box (x0, y0, x1, y1) the fruit and the leaf are drawn in, or None
+        when the frame is only the background, the fingers and the noise."""
         boxes = []
         if shot.fruit is not None:
             boxes.append(self._fruit_box(shot, shot.fruit))
         if shot.leaf is not None:
-            boxes.append((0, 0, w, h))
-        if boxes:
-            x0 = min(b[0] for b in boxes)
-            y0 = min(b[1] for b in boxes)
-            x1 = max(b[2] for b in boxes)
-            y1 = max(b[3] for b in boxes)
-            if x1 - x0 >= 4 and y1 - y0 >= 4:
-                saved = y[y0:y1, x0:x1].copy()
-                if shot.fruit is not None:
-                    self._fruit(y, u, v, shot, shot.fruit, g)
-                if shot.leaf is not None:
-                    self._leaf(y, u, v, shot.leaf, g)
-                # the drawn things get this frame's noise too; the fingers stay in front
-                roi = y[y0:y1, x0:x1]
-                cv2.add(roi, noise[y0:y1, x0:x1], dst=roi)
-                cv2.subtract(roi, cast(Any, amp // 2), dst=roi)  # a Scalar, as above
-                cv2.copyTo(saved, fingers[y0:y1, x0:x1], roi)
-                cu, cv_ = (
-                    base_u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
-                    base_v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
-                )
-                m2 = fingers[y0:y1:2, x0:x1:2][: cu.shape[0], : cu.shape[1]]
-                cv2.copyTo(
-                    cu, m2, u[y0 // 2 : y0 // 2 + m2.shape[0], x0 // 2 : x0 // 2 + m2.shape[1]]
-                )
-                cv2.copyTo(
-                    cv_, m2, v[y0 // 2 : y0 // 2 + m2.shape[0], x0 // 2 : x0 // 2 + m2.shape[1]]
-                )
-        return y, u, v
+            boxes.append((0, 0, self.w, self.h))
+        if not boxes:
+            return None
+        x0 = min(b[0] for b in boxes)
+        y0 = min(b[1] for b in boxes)
+        x1 = max(b[2] for b in boxes)
+        y1 = max(b[3] for b in boxes)
+        return (x0, y0, x1, y1) if x1 - x0 >= 4 and y1 - y0 >= 4 else None
+
+    def render(self, shot: Shot, rng: np.random.Generator, only=None) -> tuple:
+        """The Y, U, V planes of `shot` and its `drawn_box`; `rng` is this frame's own
+        draw. With `only` (a pixel box holding the drawn box) the Y plane is rendered
+        inside that box alone; the rest of it is undefined."""
+        w, h = self.w, self.h
+        # sensor noise at this frame's gain: uniform, zero-mean, from a shifted bank field
+        amp = noise_width(shot)
+        base_y, base_u, base_v, fingers = self._base(shot)
+        bank = self._noise_at(amp)
+        field = bank[int(rng.integers(0, len(bank)))]
+        oy, ox = (int(v_) for v_ in rng.integers(0, NOISE_PAD, 2))
+        noise = field[oy : oy + h, ox : ox + w]
+        if only is None:
+            y = cv2.add(base_y, noise)
+        else:
+            y = np.empty_like(base_y)
+            a0, b0, a1, b1 = only
+            cv2.add(base_y[b0:b1, a0:a1], noise[b0:b1, a0:a1], dst=y[b0:b1, a0:a1])
+        u, v = base_u.copy(), base_v.copy()
+        g = shot.gain
+        drawn = self.drawn_box(shot)
+        if drawn is not None:
+            x0, y0, x1, y1 = drawn
+            saved = y[y0:y1, x0:x1].copy()
+            # draw on the noiseless view, then give the box the frame's noise once
+            y[y0:y1, x0:x1] = cv2.add(base_y[y0:y1, x0:x1], cast(Any, amp // 2))
+            if shot.fruit is not None:
+                self._fruit(y, u, v, shot, shot.fruit, g)
+            if shot.leaf is not None:
+                self._leaf(y, u, v, shot.leaf, g)
+            # the drawn things get this frame's noise too; the fingers stay in front
+            roi = y[y0:y1, x0:x1]
+            cv2.add(roi, noise[y0:y1, x0:x1], dst=roi)
+            cv2.subtract(roi, cast(Any, amp // 2), dst=roi)  # a Scalar, as above
+            cv2.copyTo(saved, fingers[y0:y1, x0:x1], roi)
+            cu, cv_ = (
+                base_u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+                base_v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2],
+            )
+            m2 = fingers[y0:y1:2, x0:x1:2][: cu.shape[0], : cu.shape[1]]
+            cv2.copyTo(cu, m2, u[y0 // 2 : y0 // 2 + m2.shape[0], x0 // 2 : x0 // 2 + m2.shape[1]])
+            cv2.copyTo(cv_, m2, v[y0 // 2 : y0 // 2 + m2.shape[0], x0 // 2 : x0 // 2 + m2.shape[1]])
+        return y, u, v, drawn
 
     def _fruit_box(self, shot: Shot, fruit: tuple) -> tuple[int, int, int, int]:
         cx, cy, rx, ry = fruit[:4]
