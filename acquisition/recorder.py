@@ -215,7 +215,7 @@ class TrialRecorder:
         self._thread.join()
         self._raise_if_failed()
         os.replace(self.partial_path, self.path)
-        _fsync_dir(self.path.parent)
+        fsync_dir(self.path.parent)
         return self._stats()
 
     @property
@@ -340,7 +340,8 @@ class TrialRecorder:
         )
 
 
-def _fsync_dir(path: Path) -> None:
+def fsync_dir(path: Path) -> None:
+    """Make a rename in `path` durable: a file is not on disk until its folder is synced."""
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)

@@ -23,6 +23,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import Writer
 
 from acquisition.integrity import check_file
+from acquisition.recorder import fsync_dir
 from acquisition.session import parse_trial_name
 from rig.errors import RecordingError
 from rig.folders import read_only
@@ -56,7 +57,7 @@ def recover_partial(partial: Path, out: Path | None = None) -> tuple[Path, int]:
         raise _recovery_failed(partial, e) from None
     finally:
         tmp.unlink(missing_ok=True)
-    _fsync_dir(out.parent)
+    fsync_dir(out.parent)
     return out, count
 
 
@@ -136,14 +137,6 @@ def free_space(folder: Path) -> int:
 
 def _mb(n: int) -> str:
     return f"{max(n, 1) / 1e6:.1f}" if n < 10e6 else f"{n / 1e6:.0f}"
-
-
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 @dataclass(frozen=True)

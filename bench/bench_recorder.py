@@ -51,7 +51,7 @@ from mcap.writer import CompressionType, Writer
 
 from acquisition import TrialRecorder
 from acquisition.channels import ChannelSpec, events_channel, image_channel, json_channel
-from acquisition.recorder import LIBRARY
+from acquisition.recorder import LIBRARY, fsync_dir
 from machine import machine  # bench/machine.py, beside this script
 from rig.samples import ArmState, BoardReading, CameraFrame, Event, ForceReading, Sample, SimTruth
 from rig.sim.twins.arm import SimArm
@@ -200,14 +200,6 @@ def build_stream(noise_sigma: float, seed: int = 1) -> tuple[list[Sample], dict]
 
 
 # --- the two programs (timed) ----------------------------------------------------------
-
-
-def fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def run_baseline(path: Path, samples: list[Sample], compression: str) -> dict:
