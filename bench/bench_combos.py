@@ -23,13 +23,14 @@ Exit 0 when every round's reports agree, 1 otherwise. Figures go to
 import argparse
 import json
 import os
-import platform
 import resource
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from machine import machine  # bench/machine.py, beside this script
 
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "bench" / "results"
@@ -158,9 +159,7 @@ def main() -> int:
         "after": args.after,
         "command": ["rig", "analyze", "combos", *command],
         "scheduler": args.scheduler,
-        "cpus": os.cpu_count(),
-        "python": platform.python_version(),
-        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "machine": machine(),
         "rounds": rows,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -14,11 +14,11 @@ else is the paper's: 100 trees, Gini, max features √n, 25-sample FFT windows.
 import argparse
 import json
 import os
-import platform
 import time
 from pathlib import Path
 
 from analysis import ForestConfig, evaluate, fit, load_data
+from machine import machine  # bench/machine.py, beside this script
 
 RESULTS = Path(__file__).parent / "results"
 GRID = "1:none,1:0.1,2:none,5:none,5:0.5,10:none,10:0.5,20:none"
@@ -89,9 +89,7 @@ def main() -> int:
         "training_rows": len(train),
         "sensors": args.sensors,
         "jobs": args.jobs,
-        "cpus": os.cpu_count(),
-        "python": platform.python_version(),
-        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "machine": machine(),
         "rows": rows,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)

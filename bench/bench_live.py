@@ -22,7 +22,6 @@ import argparse
 import json
 import multiprocessing
 import os
-import platform
 import sys
 import tempfile
 import time
@@ -30,6 +29,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from machine import machine  # bench/machine.py, beside this script
 from protocols import start_session  # noqa: E402
 from tests.foxglove_client import FoxgloveClient  # noqa: E402
 
@@ -79,8 +79,9 @@ def one(config: str, trials: int, seed: int, out: Path, slow_s: float) -> dict:
     }
     if run.live is not None:
         stats = run.live.stats()
-        row["live_sent"], row["live_dropped"] = sum(stats.sent.values()), sum(
-            stats.dropped.values()
+        row["live_sent"], row["live_dropped"] = (
+            sum(stats.sent.values()),
+            sum(stats.dropped.values()),
         )
     if received is not None:
         row["client_received"] = received
@@ -124,9 +125,7 @@ def main() -> int:
         "trials": args.trials,
         "seed": args.seed,
         "slow_ms": args.slow_ms,
-        "cpus": os.cpu_count(),
-        "python": platform.python_version(),
-        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "machine": machine(),
         "rows": rows,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
