@@ -12,9 +12,7 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 from pydantic import (
-    AfterValidator,
     BaseModel,
-    ConfigDict,
     Field,
     ValidationError,
     field_validator,
@@ -22,6 +20,7 @@ from pydantic import (
 )
 from pydantic_core import ErrorDetails
 
+from rig.config_section import Range, Section
 from rig.config_sim import SimWorldConfig
 from rig.errors import ConfigError
 from trajectories import Pose, PullRanges, Workspace
@@ -29,27 +28,14 @@ from trajectories import Pose, PullRanges, Workspace
 BUILTIN_SIM_RIG = "built-in simulated rig"
 
 
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-def _ordered(value: tuple[float, float]) -> tuple[float, float]:
-    if value[0] > value[1]:
-        raise ValueError(f"must be [low, high], got {list(value)}")
-    return value
-
-
-Range = Annotated[tuple[float, float], AfterValidator(_ordered)]
-
-
 # --- devices -------------------------------------------------------------------------
 
 
-class SimArmConfig(_Section):
+class SimArmConfig(Section):
     kind: Literal["sim"]
 
 
-class XArmConfig(_Section):
+class XArmConfig(Section):
     kind: Literal["xarm"]
     ip: str = Field(description="controller address, e.g. 192.168.1.200")
     collision_sensitivity: int = Field(3, ge=0, le=5)
@@ -62,13 +48,13 @@ class XArmConfig(_Section):
     control_port: int = Field(502, ge=1, le=65534, description="the controller's TCP port")
 
 
-class SimBoardConfig(_Section):
+class SimBoardConfig(Section):
     kind: Literal["sim"]
     rate_hz: float = Field(150.0, gt=0)
     clock_drift_ppm: float = 2000.0
 
 
-class ArduinoBoardConfig(_Section):
+class ArduinoBoardConfig(Section):
     kind: Literal["arduino"]
     port: str = Field(description="/dev/serial/by-id/... is stable across replugs")
     baud: int = 500_000
@@ -77,19 +63,19 @@ class ArduinoBoardConfig(_Section):
     stall_timeout_s: float = Field(0.1, gt=0)
 
 
-class SimLoadCellConfig(_Section):
+class SimLoadCellConfig(Section):
     kind: Literal["sim"]
     rate_hz: float = Field(150.0, gt=0)
     noise_n: float = Field(0.02, ge=0)
 
 
-class BoardAdcLoadCellConfig(_Section):
+class BoardAdcLoadCellConfig(Section):
     kind: Literal["board_adc"]
     newtons_per_count: float
     tare_counts: int = 0
 
 
-class SerialLoadCellConfig(_Section):
+class SerialLoadCellConfig(Section):
     kind: Literal["serial_amplifier"]
     port: str
     baud: int = 115_200
@@ -98,7 +84,7 @@ class SerialLoadCellConfig(_Section):
     stall_timeout_s: float = Field(0.5, gt=0)
 
 
-class SimCameraConfig(_Section):
+class SimCameraConfig(Section):
     kind: Literal["sim"]
     width: int = Field(1280, ge=64)
     height: int = Field(720, ge=48)
@@ -106,7 +92,7 @@ class SimCameraConfig(_Section):
     jpeg_quality: int = Field(85, ge=10, le=100)
 
 
-class OpenCVCameraConfig(_Section):
+class OpenCVCameraConfig(Section):
     kind: Literal["opencv"]
     device: str = Field(description="/dev/video0, or a video file to replay")
     width: int = 1280
@@ -116,12 +102,12 @@ class OpenCVCameraConfig(_Section):
     loop: bool = Field(False, description="replay a video file from the start when it ends")
 
 
-class SimOutputConfig(_Section):
+class SimOutputConfig(Section):
     kind: Literal["sim"]
     safe_state: Literal["engaged", "released"] = "released"
 
 
-class XArmOutputConfig(_Section):
+class XArmOutputConfig(Section):
     kind: Literal["xarm_controller_gpio", "xarm_tool_gpio"]
     pin: int = Field(ge=0, le=15, description="controller CO0-7 = 0-7, DO0-7 = 8-15; tool 0-4")
     active_high: bool = True
@@ -143,7 +129,7 @@ CameraConfig = Annotated[SimCameraConfig | OpenCVCameraConfig, Field(discriminat
 OutputConfig = Annotated[SimOutputConfig | XArmOutputConfig, Field(discriminator="kind")]
 
 
-class SimPressureConfig(_Section):
+class SimPressureConfig(Section):
     """A simulated pressure regulator: it scales the grip force of the simulated world."""
 
     kind: Literal["sim"]
@@ -153,7 +139,7 @@ class SimPressureConfig(_Section):
     safe_fraction: float = Field(1.0, ge=0, description="setting on every stop")
 
 
-class XArmAnalogPressureConfig(_Section):
+class XArmAnalogPressureConfig(Section):
     """A proportional regulator on an xArm control-box analogue output (AO0 or AO1)."""
 
     kind: Literal["xarm_controller_analog"]
@@ -176,7 +162,7 @@ PressureConfig = Annotated[
 ]
 
 
-class OutputsConfig(_Section):
+class OutputsConfig(Section):
     valve: OutputConfig = Field(description="gripper valve: engaged = fingers closed")
     magnet: OutputConfig = Field(description="release magnet: engaged = string held")
     pressure: PressureConfig | None = Field(
@@ -187,7 +173,7 @@ class OutputsConfig(_Section):
 # --- motion and safety ---------------------------------------------------------------
 
 
-class PoseConfig(_Section):
+class PoseConfig(Section):
     x: float
     y: float
     z: float
@@ -199,13 +185,13 @@ class PoseConfig(_Section):
         return Pose(self.x, self.y, self.z, self.roll, self.pitch, self.yaw)
 
 
-class MotionConfig(_Section):
+class MotionConfig(Section):
     home: PoseConfig
     return_speed_mm_s: float = Field(60.0, gt=0)
     return_acceleration_mm_s2: float = Field(300.0, gt=0)
 
 
-class WorkspaceConfig(_Section):
+class WorkspaceConfig(Section):
     x_mm: Range
     y_mm: Range
     z_mm: Range
@@ -218,7 +204,7 @@ class WorkspaceConfig(_Section):
         )
 
 
-class PullConfig(_Section):
+class PullConfig(Section):
     dx_mm: float = -180.0
     dy_mm: Range = (-40.0, 40.0)
     dz_mm: Range = (-15.0, 15.0)
@@ -238,13 +224,13 @@ class PullConfig(_Section):
         )
 
 
-class TrialTimingConfig(_Section):
+class TrialTimingConfig(Section):
     close_s: float = Field(0.6, ge=0, description="valve on until the pull starts")
     post_roll_s: float = Field(0.5, ge=0, description="recording after the pull ends")
     open_s: float = Field(0.4, ge=0, description="valve off before the return")
 
 
-class RecordingConfig(_Section):
+class RecordingConfig(Section):
     # lz4 by default: camera JPEGs barely compress (zstd saved 4 % of a trial's bytes for
     # a third more recorder time, docs/benchmarks.md); the JSON sensor channels still shrink
     compression: Literal["zstd", "lz4", "none"] = "lz4"
@@ -252,7 +238,7 @@ class RecordingConfig(_Section):
     fsync_interval_s: float = Field(1.0, gt=0)
 
 
-class QaConfig(_Section):
+class QaConfig(Section):
     """The quality gate at the end of each trial, and the watchdog while it records."""
 
     min_rate_fraction: float = Field(
@@ -274,7 +260,7 @@ class QaConfig(_Section):
 CorrectiveAction = Literal["pause", "slow", "back_off", "raise_grip"]
 
 
-class CorrectionConfig(_Section):
+class CorrectionConfig(Section):
     """What a corrective plan (`pick-assist`) may do when the live grasp state says slip.
 
     On slip it takes `actions` in order, then goes on pulling; every motion still goes
@@ -308,7 +294,7 @@ class CorrectionConfig(_Section):
 Triple = tuple[float, float, float]
 
 
-class ImuCalibrationConfig(_Section):
+class ImuCalibrationConfig(Section):
     """Per-IMU biases in raw counts (left finger, right finger, body), from `rig calibrate imu`."""
 
     accel_bias_counts: tuple[Triple, Triple, Triple] = ((0.0,) * 3,) * 3
@@ -316,11 +302,11 @@ class ImuCalibrationConfig(_Section):
     details: dict = {}
 
 
-class CalibrationConfig(_Section):
+class CalibrationConfig(Section):
     imu: ImuCalibrationConfig = ImuCalibrationConfig()
 
 
-class RigConfig(_Section):
+class RigConfig(Section):
     """A whole rig: its devices, motion limits and trial timing."""
 
     name: str

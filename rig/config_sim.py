@@ -23,25 +23,14 @@ or per trial, as its description says). Sources named in short here:
   physics written beside it, to be measured on the rig.
 """
 
-from typing import Annotated, Literal
+from typing import Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import Field
 
-
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+from rig.config_section import Range, Section
 
 
-def _ordered(value: tuple[float, float]) -> tuple[float, float]:
-    if value[0] > value[1]:
-        raise ValueError(f"must be [low, high], got {list(value)}")
-    return value
-
-
-Range = Annotated[tuple[float, float], AfterValidator(_ordered)]
-
-
-class TomatoConfig(_Section):
+class TomatoConfig(Section):
     """Cherry tomatoes, drawn per tomato; a tomato is reused for several trials."""
 
     # the project's reference magnitudes (cherry cultivars: 8–20 g, 20–35 mm)
@@ -76,7 +65,7 @@ class TomatoConfig(_Section):
     wear_modulus_per_trial: Range = (0.01, 0.03)
 
 
-class GraspConfig(_Section):
+class GraspConfig(Section):
     """The fruit between the fingers: contact, friction, creep, rotation, settling."""
 
     # shear stiffness of both silicone pads together (N/mm): Dragon Skin 20 TDS
@@ -119,7 +108,7 @@ class GraspConfig(_Section):
     supply_variation: float = Field(0.04, ge=0)
 
 
-class StringConfig(_Section):
+class StringConfig(Section):
     """The lab string with its silicone compliant link (paper), per trial."""
 
     stiffness_n_per_mm: Range = (0.03, 0.22)
@@ -128,7 +117,7 @@ class StringConfig(_Section):
     damping_n_s_per_mm: float = Field(0.0015, ge=0)
 
 
-class OperatorConfig(_Section):
+class OperatorConfig(Section):
     """The simulated operator who fires the release when tension looks high."""
 
     # "when tension was high" (paper): the operator presses once the string looks taut
@@ -138,7 +127,7 @@ class OperatorConfig(_Section):
     delay_s: Range = (0.18, 0.45)
 
 
-class PlantConfig(_Section):
+class PlantConfig(Section):
     """A cherry tomato on its plant: pedicel, abscission joint, swinging truss, leaves."""
 
     # Xie 2021: 0.6–2.5 N; lower when pulled at an angle to the pedicel
@@ -157,7 +146,7 @@ class PlantConfig(_Section):
     leaf_nir_reflectance: Range = (0.42, 0.55)
 
 
-class ImuConfig(_Section):
+class ImuConfig(Section):
     """Three MPU6050s on one board: per board (rig seed) and per session (temperature)."""
 
     accel_offset_mg: tuple[float, float, float] = (50.0, 50.0, 80.0)  # MPU-6050 PS 6.2
@@ -178,7 +167,7 @@ class ImuConfig(_Section):
     mount_tilt_deg: float = Field(2.5, ge=0, description="breakout glued by hand")
 
 
-class FingerConfig(_Section):
+class FingerConfig(Section):
     """The compliant pneumatic fingers the IMUs sit on (per rig, part to part)."""
 
     bending_n_per_rad: Range = (32.0, 48.0)  # at the fingertip: the first sim's 40 N/rad
@@ -209,7 +198,7 @@ class FingerConfig(_Section):
     pressure_time_constant_s: float = Field(0.12, gt=0)
 
 
-class ArmConfig(_Section):
+class ArmConfig(Section):
     """The xArm's vibration while it moves: harmonics that scale with speed (estimate)."""
 
     vibration_m_s2_at_20_mm_s: Range = (0.03, 0.1)
@@ -225,7 +214,7 @@ class ArmConfig(_Section):
     mode_damping_ratio: float = Field(0.05, gt=0)
 
 
-class FsrConfig(_Section):
+class FsrConfig(Section):
     """FSR 402 (tension, 10 kΩ divider) and FSR 400 (tactile, 10 kΩ): FSR 400 DS."""
 
     part_to_part: float = Field(0.06, ge=0)
@@ -255,7 +244,7 @@ class FsrConfig(_Section):
     adc_noise_counts: float = Field(0.6, ge=0)  # ATmega2560 ADC: ±2 LSB absolute, ~0.5 rms
 
 
-class IrConfig(_Section):
+class IrConfig(Section):
     """ITR20001/T in the palm, looking between the fingers, into a 480 Ω resistor."""
 
     peak_distance_mm: Range = (1.2, 2.2)  # ITR20001 DS
@@ -267,7 +256,7 @@ class IrConfig(_Section):
     supply_ripple: float = Field(0.003, ge=0, description="USB 5 V, relative rms")
 
 
-class CameraModelConfig(_Section):
+class CameraModelConfig(Section):
     """The USB endoscope: exposure, white balance, noise, latency, lighting, clutter."""
 
     light_level: Range = (0.75, 1.25)  # per session
@@ -288,7 +277,7 @@ class CameraModelConfig(_Section):
     render_threads: int = Field(2, ge=1, le=8)
 
 
-class StreamsConfig(_Section):
+class StreamsConfig(Section):
     """What the drivers see of the board's timing: USB bursts and the clock fit."""
 
     usb_flush_ms: float = Field(4.096, gt=0)  # the 16U2 bridge
@@ -296,7 +285,7 @@ class StreamsConfig(_Section):
     clock_fit_bias_ms: Range = (2.0, 3.0)  # one-way, unobservable (sensor-board notes)
 
 
-class EnvironmentConfig(_Section):
+class EnvironmentConfig(Section):
     """The lab around the rig, per session."""
 
     ambient_c: Range = (19.0, 27.0)
@@ -304,7 +293,7 @@ class EnvironmentConfig(_Section):
     warmup_time_constant_s: Range = (600.0, 1200.0)
 
 
-class SimWorldConfig(_Section):
+class SimWorldConfig(Section):
     """The simulated world: its profile and every magnitude it draws from.
 
     `profile = "realistic"` (the default) runs every signal through a model of its
