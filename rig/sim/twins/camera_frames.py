@@ -22,10 +22,13 @@ import contextlib
 import dataclasses
 import itertools
 import os
+import pickle
 import socket
 import subprocess
 import sys
 import threading
+import time
+from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -34,6 +37,14 @@ import numpy as np
 import simplejpeg
 
 from rig.errors import RigError
+from rig.sim.twins.frame_ring import (
+    FAILED,
+    OK,
+    ORDERED_STORES,
+    FrameRing,
+    MessageRing,
+    shared_file,
+)
 from rig.sim.twins.jpeg_segments import SegmentedJpeg
 from rig.sim.twins.scene import SceneRenderer, Shot, yuv_to_bgr
 
@@ -41,6 +52,8 @@ from rig.sim.twins.scene import SceneRenderer, Shot, yuv_to_bgr
 # view (every segment with its own noise), the fruit's segments on a view's bank
 # frames, a scene seen before composed from its own bank frames
 PLAIN, WHOLE, CHANGED, COMPOSED = "plain", "whole", "changed", "composed"
+NAP_S = 0.0002  # the render process's naps while frames are coming: ~1/8 of a frame at 20x
+IDLE_AFTER_S = 0.05  # and how long without a message before it sleeps until woken
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -167,12 +180,12 @@ class FrameProcess:
 
     def forget(self, jobs) -> None:
         if jobs:
-            self._worker.send(("forget", self._camera, tuple(jobs)))
+            self._worker.post(("forget", self._camera, tuple(jobs)))
 
     def close(self) -> None:
         # on every stop path, also after the process died (that was reported already)
         with contextlib.suppress(RigError):
-            self._worker.send(("close", self._camera))
+            self._worker.post(("close", self._camera))
 
 
 class RenderedFrame:
@@ -185,8 +198,7 @@ class RenderedFrame:
         return self._worker.collect(self._job)
 
     def cancel(self) -> bool:
-        """Nobody will want it (the camera stopped): its JPEG is dropped when it comes."""
-        self._worker.discard(self._job)
+        """Nobody will want it (the camera stopped): its slot is written over later."""
         return True
 
 
@@ -214,25 +226,31 @@ class _RenderProcess:
         # plain writes of a camera's megabytes would fail with EAGAIN
         ours.setblocking(True)
         theirs.setblocking(True)
+        frames, inbox = shared_file(FrameRing.SIZE), shared_file(MessageRing.SIZE + 16)
+        self._ring = FrameRing(frames, create=True)
+        self._inbox = MessageRing(inbox)
         root = str(Path(__file__).resolve().parents[3])  # where `rig` is importable from
         path = os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])
         env = {**os.environ, "PYTHONPATH": path}
-        self._process = subprocess.Popen(
-            [sys.executable, "-m", __name__, str(theirs.fileno())],
-            pass_fds=(theirs.fileno(),),
-            stdin=subprocess.DEVNULL,
-            env=env,
-            start_new_session=True,  # the terminal's Ctrl-C is for the session, not here
-        )
-        theirs.close()
+        fds = (theirs.fileno(), frames, inbox)
+        try:
+            self._process = subprocess.Popen(
+                [sys.executable, "-m", __name__, *map(str, fds)],
+                pass_fds=fds,
+                stdin=subprocess.DEVNULL,
+                env=env,
+                start_new_session=True,  # the terminal's Ctrl-C is for the session, not here
+            )
+        finally:
+            theirs.close()
+            os.close(frames)  # the maps hold the memory
+            os.close(inbox)
         self._conn = Connection(ours.detach())
+        # The world's thread reads finished frames from the ring itself, and talks to
+        # the process only to ask for a frame or to wait for one that is not done: a
+        # thread woken by I/O waits for the GIL behind the world's thread, and the
+        # world's thread then waited on it.
         self._lock = threading.RLock()
-        # Frames are read by the thread that wants one, not by a reader thread: a thread
-        # woken by I/O waits for the GIL behind the world's thread (up to the 5 ms
-        # switch interval for each read), and the world's thread then waited on it.
-        self._arrived: dict[int, tuple[bytes | None, str | None]] = {}
-        self._outstanding: set[int] = set()  # asked for, not read yet
-        self._discarded: set[int] = set()  # outstanding, but nobody wants them
         self._ids = itertools.count()
         self._failed: str | None = None
         atexit.register(self.stop)
@@ -243,19 +261,32 @@ class _RenderProcess:
     def open(self, maker: FrameMaker) -> int:
         camera = next(self._ids)
         with self._lock:
-            # The process reads nothing while it is blocked writing frames nobody has
-            # read yet, and a camera's first message is megabytes: read them all first.
-            while self._outstanding:
-                self._read_one()
+            # megabytes, on the socket, which the process reads between frames; its jobs
+            # go by the other way, so they wait for its word that it has the camera
             self.send(("open", camera, maker))
+            self._wait_for(("opened", camera))
         return camera
 
     def submit(self, camera: int, kind, shot, seed, bank, keep) -> tuple[int, RenderedFrame]:
         job = next(self._ids)
-        with self._lock:
-            self.send(("job", camera, job, kind, shot, seed, bank, keep))
-            self._outstanding.add(job)
+        self.post(("job", camera, job, kind, shot, seed, bank, keep))
         return job, RenderedFrame(self, job)
+
+    def post(self, message: tuple) -> None:
+        """A small message, in order with the jobs: by the shared ring, no system call."""
+        if not ORDERED_STORES:
+            self.send(message)
+            return
+        payload = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+        with self._lock:
+            if self._failed is not None:
+                raise RigError(self._failed)
+            while not self._inbox.room(len(payload)):  # it is far behind: let it catch up
+                if self._process.poll() is not None:
+                    self._failed = "the simulated camera's render process stopped"
+                    raise RigError(self._failed)
+                time.sleep(0.001)
+            self._inbox.put(payload)
 
     def send(self, message: tuple) -> None:
         with self._lock:
@@ -268,38 +299,30 @@ class _RenderProcess:
                 raise RigError(self._failed) from e
 
     def collect(self, job: int) -> bytes:
-        """The JPEG of `job`, reading what arrives before it (other frames, in order)."""
+        """The JPEG of `job`, from the ring; waits for the process's word if not done."""
         with self._lock:
-            while job not in self._arrived:
-                self._read_one()
-            jpeg, error = self._arrived.pop(job)
-        if error is not None or jpeg is None:
-            raise RigError(f"the simulated camera failed: {error}")
-        return jpeg
+            made = self._ring.read(job) if ORDERED_STORES else None
+            if made is None:
+                self.send(("wait", job))
+                self._wait_for(("done", job))
+                made = self._ring.read(job)
+        if made is None:
+            raise RigError(f"the simulated camera lost frame {job}: its slot was written over")
+        data, status = made
+        if status != OK:
+            raise RigError(f"the simulated camera failed: {data.decode()}")
+        return data
 
-    def discard(self, job: int) -> None:
-        with self._lock:
-            if self._arrived.pop(job, None) is None and job in self._outstanding:
-                self._discarded.add(job)
-
-    def _read_one(self) -> None:
-        if self._failed is not None:
-            raise RigError(self._failed)
+    def _wait_for(self, word: tuple) -> None:
         try:
-            done, jpeg, error = self._conn.recv()
+            while self._conn.recv() != word:
+                pass
         except (EOFError, OSError) as e:
             self._failed = f"the simulated camera's render process stopped ({type(e).__name__})"
             raise RigError(self._failed) from e
-        self._outstanding.discard(done)
-        if done in self._discarded:
-            self._discarded.remove(done)
-        else:
-            self._arrived[done] = (jpeg, error)
 
     def stop(self) -> None:
         with self._lock, contextlib.suppress(RigError, OSError):
-            while self._outstanding and self._conn.poll(2.0):
-                self._read_one()  # so that the process reads its "stop"
             self.send(("stop",))
         try:
             self._process.wait(2.0)
@@ -307,21 +330,61 @@ class _RenderProcess:
             self._process.kill()
             self._process.wait()
         self._conn.close()
+        self._ring.close()
+        self._inbox.close()
 
 
-def serve(conn: Connection) -> None:
+def serve(conn: Connection, ring: FrameRing, inbox: MessageRing) -> None:
     """The render process: make frames as asked, in order, until told to stop."""
     try:
-        _serve(conn)
+        _serve(conn, ring, inbox)
     except (EOFError, OSError):  # the session's process has gone
         return
 
 
-def _serve(conn: Connection) -> None:
+def _serve(conn: Connection, ring: FrameRing, inbox: MessageRing) -> None:
     makers: dict[int, FrameMaker] = {}
     banks: dict[int, dict[int, Made]] = {}
+    work: deque = deque()  # what was asked, in order, not yet done
+    waiting: list[int] = []  # jobs the session waits for
+    done = -1  # the last job made (job ids only grow)
+    heard = time.monotonic()
     while True:
-        message = conn.recv()
+        # take every message that has come before making the next frame, so that a wait
+        # is answered as soon as its frame is done, not after the frames behind it
+        if conn.poll():
+            message = conn.recv()
+            op = message[0]
+            if op == "wait":
+                if message[1] <= done:
+                    conn.send(("done", message[1]))
+                else:
+                    waiting.append(message[1])
+            elif op == "open":
+                makers[message[1]], banks[message[1]] = message[2], {}
+                conn.send(("opened", message[1]))
+            elif op == "stop":
+                return
+            else:  # where the ring's stores may be seen out of order, all comes this way
+                work.append(message)
+            continue
+        payload = inbox.get()
+        if payload is not None:
+            work.append(pickle.loads(payload))
+            heard = time.monotonic()
+            continue
+        if not work:
+            # nothing to do: short naps while frames are coming (the session asks for
+            # them without a system call, so nothing wakes this process); once they
+            # have stopped, sleep until the session writes on the socket, as it does
+            # when it waits for a frame asked for meanwhile
+            if time.monotonic() - heard < IDLE_AFTER_S:
+                time.sleep(NAP_S)
+            else:
+                conn.poll(None)
+                heard = time.monotonic()
+            continue
+        message = work.popleft()
         op = message[0]
         if op == "job":
             _, camera, job, kind, shot, seed, bank, keep = message
@@ -329,23 +392,27 @@ def _serve(conn: Connection) -> None:
                 kept = banks[camera]
                 made = makers[camera].make(kind, shot, seed, [kept[d] for d in bank])
             except Exception as e:  # reported to the camera, whose session stops on it
-                conn.send((job, None, f"{type(e).__name__}: {e}"))
-                continue
-            if keep:
-                kept[job] = made
-            conn.send((job, made.jpeg, None))
+                ring.write(job, f"{type(e).__name__}: {e}".encode(), FAILED)
+            else:
+                if keep:
+                    kept[job] = made
+                ring.write(job, made.jpeg)
+            done = job
+            for wanted in [w for w in waiting if w <= done]:
+                waiting.remove(wanted)
+                conn.send(("done", wanted))
         elif op == "forget":
             kept = banks.get(message[1], {})
             for job in message[2]:
                 kept.pop(job, None)
-        elif op == "open":
-            makers[message[1]], banks[message[1]] = message[2], {}
         elif op == "close":
             makers.pop(message[1], None)
             banks.pop(message[1], None)
-        elif op == "stop":
-            return
 
 
 if __name__ == "__main__":  # the render process, started by `_RenderProcess`
-    serve(Connection(int(sys.argv[1])))
+    serve(
+        Connection(int(sys.argv[1])),
+        FrameRing(int(sys.argv[2]), create=False),
+        MessageRing(int(sys.argv[3])),
+    )

@@ -1,0 +1,136 @@
+"""Memory the session's process shares with the render process, where finished frames lie.
+
+The render process used to send each frame's JPEG back over its socket. A frame is
+100–300 kB, more than a socket buffer holds ahead, so the world's thread read it in
+several system calls while the render process was woken to write the rest; each call
+let go of the GIL, and on two busy cores each cost about 0.2 ms, 0.4 ms a frame in all.
+Now the render process writes every frame into a slot of this ring, and the world's
+thread copies it out without a system call: the socket carries only the small messages
+that ask for frames, and, when a frame is not finished yet, the wait for it.
+
+A slot is `job id | length | status | bytes`; the job id is written last, so a slot
+whose id is the job's holds the whole frame. That needs stores seen in program order,
+which x86-64 gives (`ORDERED_STORES`); elsewhere every read first waits for the render
+process's word that the frame is done (a system call, which orders memory).
+"""
+
+import mmap
+import os
+import platform
+import struct
+import tempfile
+from pathlib import Path
+
+SLOTS = 32  # more than every camera's frames in flight together (8 each at most)
+SLOT_BYTES = 4 << 20  # a 1080p JPEG is well under 1 MB; the pages are only used as written
+_ID = struct.Struct("<q")
+_REST = struct.Struct("<qq")  # length, status
+HEADER = _ID.size + _REST.size
+OK, FAILED = 0, 1
+ORDERED_STORES = platform.machine().lower() in ("x86_64", "amd64", "i386", "i686")
+
+
+def shared_file(size: int) -> int:
+    """A file descriptor of `size` bytes of anonymous memory, to be passed to the child."""
+    if hasattr(os, "memfd_create"):  # Linux: memory with no name anywhere
+        fd = os.memfd_create("rig-camera-frames", 0)
+    else:  # a file that is gone from the directory as soon as it is made
+        shm = Path("/dev/shm")
+        with tempfile.TemporaryFile(dir=shm if shm.is_dir() else None) as f:
+            fd = os.dup(f.fileno())
+    os.ftruncate(fd, size)  # sparse: a slot's pages are only used as far as it is written
+    return fd
+
+
+class FrameRing:
+    """The slots, by job id; the render process writes, the session's process reads."""
+
+    SIZE = SLOTS * (HEADER + SLOT_BYTES)
+
+    def __init__(self, fd: int, create: bool) -> None:
+        self.slot = HEADER + SLOT_BYTES
+        self.map = mmap.mmap(fd, self.SIZE)  # keeps its own copy of the descriptor
+        if create:
+            for k in range(SLOTS):
+                _ID.pack_into(self.map, k * self.slot, -1)  # no job 0 before it is made
+
+    def write(self, job: int, data: bytes, status: int = OK) -> None:
+        if len(data) > SLOT_BYTES:
+            data = (
+                f"a frame of {len(data)} bytes does not fit the render process's "
+                f"{SLOT_BYTES >> 20} MiB slots; make the camera smaller"
+            ).encode()
+            status = FAILED
+        at = (job % SLOTS) * self.slot
+        self.map[at + HEADER : at + HEADER + len(data)] = data
+        _REST.pack_into(self.map, at + _ID.size, len(data), status)
+        _ID.pack_into(self.map, at, job)  # last: the slot is whole once its id is the job's
+
+    def read(self, job: int) -> tuple[bytes, int] | None:
+        """(bytes, status) of `job`, or None while its slot holds another job."""
+        at = (job % SLOTS) * self.slot
+        if _ID.unpack_from(self.map, at)[0] != job:
+            return None
+        length, status = _REST.unpack_from(self.map, at + _ID.size)
+        return bytes(self.map[at + HEADER : at + HEADER + length]), status
+
+    def close(self) -> None:
+        self.map.close()
+
+
+class MessageRing:
+    """Small messages from the session's process to the render process, in order.
+
+    One writer and one reader, each moving its own position forwards; a message is its
+    length and its bytes, and one that would run past the end starts again at the
+    beginning (a length of -1 says so). The writer publishes a message by moving its
+    position after the bytes are in place (`ORDERED_STORES`).
+    """
+
+    SIZE = 1 << 20
+    _LENGTH = struct.Struct("<i")
+    _POSITIONS = 16  # the writer's position, then the reader's
+
+    def __init__(self, fd: int) -> None:
+        self.map = mmap.mmap(fd, self._POSITIONS + self.SIZE)
+        self.data = self._POSITIONS
+
+    def _position(self, which: int) -> int:
+        return _ID.unpack_from(self.map, 8 * which)[0]
+
+    def room(self, length: int) -> bool:
+        """Whether a message of `length` bytes fits now."""
+        return self._position(0) - self._position(1) + 2 * (length + 4) <= self.SIZE
+
+    def put(self, payload: bytes) -> None:
+        """Write one message; the caller has made sure there is `room` for it."""
+        if len(payload) + 8 > self.SIZE // 4:
+            raise ValueError(f"a message of {len(payload)} bytes is too long for the ring")
+        written = self._position(0)
+        at = written % self.SIZE
+        if at + 4 + len(payload) > self.SIZE:  # no room before the end: start again
+            if at + 4 <= self.SIZE:
+                self._LENGTH.pack_into(self.map, self.data + at, -1)
+            written += self.SIZE - at
+            at = 0
+        self._LENGTH.pack_into(self.map, self.data + at, len(payload))
+        self.map[self.data + at + 4 : self.data + at + 4 + len(payload)] = payload
+        _ID.pack_into(self.map, 0, written + 4 + len(payload))  # last: now it is there
+
+    def get(self) -> bytes | None:
+        """The next message, or None if there is none yet."""
+        read, written = self._position(1), self._position(0)
+        if read == written:
+            return None
+        at = read % self.SIZE
+        length = -1 if at + 4 > self.SIZE else self._LENGTH.unpack_from(self.map, self.data + at)[0]
+        if length < 0:
+            read += self.SIZE - at
+            at = 0
+            length = self._LENGTH.unpack_from(self.map, self.data)[0]
+        payload = bytes(self.map[self.data + at + 4 : self.data + at + 4 + length])
+        _ID.pack_into(self.map, 8, read + 4 + length)
+        return payload
+
+    def close(self) -> None:
+        self.map.close()

@@ -1,0 +1,72 @@
+"""The memory the render process shares: frames by job id, and small messages in order."""
+
+import os
+
+from rig.sim.twins.frame_ring import FAILED, OK, SLOTS, FrameRing, MessageRing, shared_file
+
+
+def _rings():
+    fd = shared_file(MessageRing.SIZE + 16)
+    writer, reader = MessageRing(fd), MessageRing(fd)  # the two ends, as in two processes
+    os.close(fd)
+    return writer, reader
+
+
+def test_messages_come_out_whole_and_in_order_across_the_end_of_the_ring():
+    writer, reader = _rings()
+    sizes = [3, 70_000, 1, 250_000, 17, 90_000]  # uneven, so the end falls mid-message
+    sent = []
+    try:
+        for k in range(120):  # about 9 MB through a 1 MB ring
+            payload = bytes([k % 251]) * sizes[k % len(sizes)]
+            assert writer.room(len(payload))
+            writer.put(payload)
+            sent.append(payload)
+            if k % 3 == 2:  # the reader falls behind by up to three messages
+                while (got := reader.get()) is not None:
+                    assert got == sent.pop(0)
+        while (got := reader.get()) is not None:
+            assert got == sent.pop(0)
+        assert sent == []
+        assert reader.get() is None
+    finally:
+        writer.close()
+        reader.close()
+
+
+def test_a_full_ring_says_so_until_the_reader_takes_its_messages():
+    writer, reader = _rings()
+    try:
+        payload = b"x" * 200_000
+        put = 0
+        while writer.room(len(payload)):
+            writer.put(payload)
+            put += 1
+        assert 2 <= put <= 5  # 1 MB: room is counted with the end's waste at its worst
+        assert reader.get() == payload
+        assert writer.room(len(payload))
+    finally:
+        writer.close()
+        reader.close()
+
+
+def test_a_slot_holds_its_job_until_a_job_a_ring_later_writes_over_it():
+    fd = shared_file(FrameRing.SIZE)
+    maker, session = FrameRing(fd, create=True), FrameRing(fd, create=False)
+    os.close(fd)
+    try:
+        assert session.read(0) is None  # nothing made yet: not an empty job 0
+        maker.write(0, b"frame 0")
+        maker.write(1, b"boom", FAILED)
+        assert session.read(0) == (b"frame 0", OK)
+        assert session.read(1) == (b"boom", FAILED)
+        assert session.read(2) is None
+        maker.write(SLOTS, b"frame %d" % SLOTS)  # the same slot as job 0
+        assert session.read(0) is None
+        assert session.read(SLOTS) == (b"frame %d" % SLOTS, OK)
+        maker.write(3, b"\xff" * (5 << 20))  # too big for a slot: an error that says so
+        data, status = session.read(3)
+        assert status == FAILED and b"does not fit" in data
+    finally:
+        maker.close()
+        session.close()
