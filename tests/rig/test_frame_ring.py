@@ -70,3 +70,49 @@ def test_a_slot_holds_its_job_until_a_job_a_ring_later_writes_over_it():
     finally:
         maker.close()
         session.close()
+
+
+_READER = """
+import sys, zlib
+from rig.sim.twins.frame_ring import MessageRing
+ring, count, bad = MessageRing(int(sys.argv[1])), int(sys.argv[2]), 0
+for _ in range(count):
+    while (got := ring.get()) is None:
+        pass
+    bad += zlib.crc32(got[:-4]) != int.from_bytes(got[-4:], "little")
+print(bad)
+"""
+
+
+def test_a_reader_in_another_process_never_sees_a_message_half_written():
+    # the positions were once stored with struct.pack_into, which clears the bytes before
+    # it writes them: a reader racing the writer saw a position of 0, took stale bytes
+    # for a message, and the render process died (about one session in two)
+    import random
+    import subprocess
+    import sys
+    import zlib
+
+    count = 100_000
+    fd = shared_file(MessageRing.SIZE + 16)
+    writer = MessageRing(fd)
+    reader = subprocess.Popen(
+        [sys.executable, "-c", _READER, str(fd), str(count)],
+        pass_fds=(fd,),
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    os.close(fd)
+    sizes = random.Random(1)
+    try:
+        for _ in range(count):
+            body = os.urandom(sizes.choice([7, 50, 300, 301, 1200]))
+            payload = body + zlib.crc32(body).to_bytes(4, "little")
+            while not writer.room(len(payload)):
+                pass
+            writer.put(payload)
+        out, _ = reader.communicate(timeout=120)
+    finally:
+        reader.kill()
+        writer.close()
+    assert out.strip() == "0"

@@ -23,11 +23,17 @@ from pathlib import Path
 
 SLOTS = 32  # more than every camera's frames in flight together (8 each at most)
 SLOT_BYTES = 4 << 20  # a 1080p JPEG is well under 1 MB; the pages are only used as written
-_ID = struct.Struct("<q")
 _REST = struct.Struct("<qq")  # length, status
-HEADER = _ID.size + _REST.size
+HEADER = 24  # job id, length, status: 8 bytes each
 OK, FAILED = 0, 1
 ORDERED_STORES = platform.machine().lower() in ("x86_64", "amd64", "i386", "i686")
+
+
+def _words(map_: mmap.mmap) -> memoryview:
+    """The map as 8-byte integers. Fields the other process reads while this one writes
+    them are stored through this view, in one aligned store each: `struct.pack_into`
+    clears its bytes first and then writes them, and a reader in between saw 0."""
+    return memoryview(map_).cast("q")
 
 
 def shared_file(size: int) -> int:
@@ -48,11 +54,12 @@ class FrameRing:
     SIZE = SLOTS * (HEADER + SLOT_BYTES)
 
     def __init__(self, fd: int, create: bool) -> None:
-        self.slot = HEADER + SLOT_BYTES
+        self.slot = HEADER + SLOT_BYTES  # a multiple of 8: every id is an aligned word
         self.map = mmap.mmap(fd, self.SIZE)  # keeps its own copy of the descriptor
+        self._ids = _words(self.map)
         if create:
             for k in range(SLOTS):
-                _ID.pack_into(self.map, k * self.slot, -1)  # no job 0 before it is made
+                self._ids[k * self.slot // 8] = -1  # no job 0 before it is made
 
     def write(self, job: int, data: bytes, status: int = OK) -> None:
         if len(data) > SLOT_BYTES:
@@ -63,74 +70,80 @@ class FrameRing:
             status = FAILED
         at = (job % SLOTS) * self.slot
         self.map[at + HEADER : at + HEADER + len(data)] = data
-        _REST.pack_into(self.map, at + _ID.size, len(data), status)
-        _ID.pack_into(self.map, at, job)  # last: the slot is whole once its id is the job's
+        _REST.pack_into(self.map, at + 8, len(data), status)
+        self._ids[at // 8] = job  # last: the slot is whole once its id is the job's
 
     def read(self, job: int) -> tuple[bytes, int] | None:
         """(bytes, status) of `job`, or None while its slot holds another job."""
         at = (job % SLOTS) * self.slot
-        if _ID.unpack_from(self.map, at)[0] != job:
+        if self._ids[at // 8] != job:
             return None
-        length, status = _REST.unpack_from(self.map, at + _ID.size)
+        length, status = _REST.unpack_from(self.map, at + 8)
         return bytes(self.map[at + HEADER : at + HEADER + length]), status
 
     def close(self) -> None:
+        self._ids.release()
         self.map.close()
 
 
 class MessageRing:
     """Small messages from the session's process to the render process, in order.
 
-    One writer and one reader, each moving its own position forwards; a message is its
-    length and its bytes, and one that would run past the end starts again at the
-    beginning (a length of -1 says so). The writer publishes a message by moving its
-    position after the bytes are in place (`ORDERED_STORES`).
+    One writer and one reader, each moving its own position forwards (the map's first
+    two words). A message is a word with its length and its bytes, padded to a whole
+    word; one that would run past the end starts again at the beginning, and a length
+    of -1 says so. The writer publishes a message by moving its position after the
+    bytes are in place (`ORDERED_STORES`).
     """
 
     SIZE = 1 << 20
-    _LENGTH = struct.Struct("<i")
     _POSITIONS = 16  # the writer's position, then the reader's
 
     def __init__(self, fd: int) -> None:
         self.map = mmap.mmap(fd, self._POSITIONS + self.SIZE)
+        self._words = _words(self.map)
         self.data = self._POSITIONS
 
-    def _position(self, which: int) -> int:
-        return _ID.unpack_from(self.map, 8 * which)[0]
+    @staticmethod
+    def _span(length: int) -> int:
+        return 8 + -(-length // 8) * 8
 
     def room(self, length: int) -> bool:
         """Whether a message of `length` bytes fits now."""
-        return self._position(0) - self._position(1) + 2 * (length + 4) <= self.SIZE
+        w = self._words
+        return w[0] - w[1] + 2 * self._span(length) <= self.SIZE
 
     def put(self, payload: bytes) -> None:
         """Write one message; the caller has made sure there is `room` for it."""
-        if len(payload) + 8 > self.SIZE // 4:
+        if self._span(len(payload)) > self.SIZE // 4:
             raise ValueError(f"a message of {len(payload)} bytes is too long for the ring")
-        written = self._position(0)
+        w = self._words
+        written = w[0]
         at = written % self.SIZE
-        if at + 4 + len(payload) > self.SIZE:  # no room before the end: start again
-            if at + 4 <= self.SIZE:
-                self._LENGTH.pack_into(self.map, self.data + at, -1)
+        if at + self._span(len(payload)) > self.SIZE:  # no room before the end: start again
+            w[(self.data + at) // 8] = -1
             written += self.SIZE - at
             at = 0
-        self._LENGTH.pack_into(self.map, self.data + at, len(payload))
-        self.map[self.data + at + 4 : self.data + at + 4 + len(payload)] = payload
-        _ID.pack_into(self.map, 0, written + 4 + len(payload))  # last: now it is there
+        w[(self.data + at) // 8] = len(payload)
+        self.map[self.data + at + 8 : self.data + at + 8 + len(payload)] = payload
+        w[0] = written + self._span(len(payload))  # last: now it is there
 
     def get(self) -> bytes | None:
         """The next message, or None if there is none yet."""
-        read, written = self._position(1), self._position(0)
-        if read == written:
+        w = self._words
+        read = w[1]
+        if read == w[0]:
             return None
         at = read % self.SIZE
-        length = -1 if at + 4 > self.SIZE else self._LENGTH.unpack_from(self.map, self.data + at)[0]
+        length = w[(self.data + at) // 8]
         if length < 0:
             read += self.SIZE - at
             at = 0
-            length = self._LENGTH.unpack_from(self.map, self.data)[0]
-        payload = bytes(self.map[self.data + at + 4 : self.data + at + 4 + length])
-        _ID.pack_into(self.map, 8, read + 4 + length)
+            length = w[self.data // 8]
+        payload = bytes(self.map[self.data + at + 8 : self.data + at + 8 + length])
+        w[1] = read + self._span(length)
         return payload
 
     def close(self) -> None:
+        self._words.release()
         self.map.close()
