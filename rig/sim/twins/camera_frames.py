@@ -6,10 +6,18 @@ byte. `FrameMaker` makes them. Two places run it:
 
 - `FrameProcess` (the default): one process of its own, shared by every camera of this
   Python process and started once (spawning it and importing numpy and OpenCV takes
-  about half a second). The world's thread only sends each frame's shot and gets its
-  JPEG back. Rendering holds the GIL for much of its time (numpy on small arrays, the
+  about half a second). The world's thread only posts each frame's shot and copies its
+  JPEG out. Rendering holds the GIL for much of its time (numpy on small arrays, the
   segments' Python), so on worker threads it ran beside the world's thread by little:
   15.5× real time on two cores against 21× with no camera work at all.
+
+  Jobs go to the process through a byte ring and finished frames come back in a ring of
+  slots, both in shared memory (`frame_ring`): the world's thread makes no system call
+  for a frame that is ready, and so never lets go of the GIL to the recorder's threads
+  (a frame's 100-300 kB over the socket cost it about 0.5 ms). The socket carries a
+  camera's setup, acknowledged so that its jobs cannot overtake it, and the wait for a
+  frame not yet done. Where stores are not published in program order (not x86-64)
+  everything goes by the socket.
 - `FrameThreads`: a pool of threads in this process (`[sim.camera] render_process =
   false`), where a process cannot be started.
 
