@@ -16,6 +16,7 @@ from rig.sim.twins.camera_frames import (
     FrameThreads,
     _RenderProcess,
 )
+from rig.sim.twins.frame_ring import SLOTS
 from rig.sim.twins.scene import SceneRenderer, Shot
 
 WIDTH, HEIGHT = 320, 180
@@ -91,3 +92,26 @@ def test_a_process_wide_socket_timeout_does_not_break_the_render_process():
         assert simplejpeg.decode_jpeg(frame.result()).shape == (HEIGHT, WIDTH, 3)
     finally:
         worker.stop()
+
+
+def test_a_camera_that_falls_behind_still_gets_its_frames():
+    # two sessions in one process (a study's sessions on a Dask worker's threads) share
+    # the render process: one camera's frame waits uncollected while the other's thread
+    # runs ahead by more frames than the shared memory has slots
+    slow, fast = FrameProcess(_maker()), FrameProcess(_maker())
+    try:
+        _, waiting = slow.submit(PLAIN, _shot(0), (7, 0), (), False)
+        in_flight, ahead = [], []
+        for i in range(1, 2 * SLOTS + 1):  # as a camera does: three frames behind
+            in_flight.append(fast.submit(PLAIN, _shot(i % 40), (7, i), (), False)[1])
+            if len(in_flight) > 3:
+                ahead.append(in_flight.pop(0).result())
+        assert len(ahead) == 2 * SLOTS - 3 and len(set(ahead)) == len(ahead)
+        alone = FrameThreads(_maker(), 1)
+        try:
+            assert waiting.result() == _frames(alone, [(PLAIN, _shot(0))])[0]
+        finally:
+            alone.close()
+    finally:
+        slow.close()
+        fast.close()

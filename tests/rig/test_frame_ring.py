@@ -50,22 +50,22 @@ def test_a_full_ring_says_so_until_the_reader_takes_its_messages():
         reader.close()
 
 
-def test_a_slot_holds_its_job_until_a_job_a_ring_later_writes_over_it():
+def test_a_slot_holds_its_job_until_a_later_job_is_written_into_it():
     fd = shared_file(FrameRing.SIZE)
     maker, session = FrameRing(fd, create=True), FrameRing(fd, create=False)
     os.close(fd)
     try:
-        assert session.read(0) is None  # nothing made yet: not an empty job 0
-        maker.write(0, b"frame 0")
-        maker.write(1, b"boom", FAILED)
-        assert session.read(0) == (b"frame 0", OK)
-        assert session.read(1) == (b"boom", FAILED)
-        assert session.read(2) is None
-        maker.write(SLOTS, b"frame %d" % SLOTS)  # the same slot as job 0
-        assert session.read(0) is None
-        assert session.read(SLOTS) == (b"frame %d" % SLOTS, OK)
-        maker.write(3, b"\xff" * (5 << 20))  # too big for a slot: an error that says so
-        data, status = session.read(3)
+        assert session.read(0, 0) is None  # nothing made yet: not an empty job 0
+        maker.write(0, 0, b"frame 0")
+        maker.write(SLOTS - 1, 1, b"boom", FAILED)
+        assert session.read(0, 0) == (b"frame 0", OK)
+        assert session.read(SLOTS - 1, 1) == (b"boom", FAILED)
+        assert session.read(1, 2) is None
+        maker.write(0, 7, b"frame 7")  # the slot given to a later job
+        assert session.read(0, 0) is None
+        assert session.read(0, 7) == (b"frame 7", OK)
+        maker.write(3, 3, b"\xff" * (5 << 20))  # too big for a slot: an error that says so
+        data, status = session.read(3, 3)
         assert status == FAILED and b"does not fit" in data
     finally:
         maker.close()

@@ -49,6 +49,7 @@ from rig.sim.twins.frame_ring import (
     FAILED,
     OK,
     ORDERED_STORES,
+    SLOTS,
     FrameRing,
     MessageRing,
     shared_file,
@@ -62,6 +63,7 @@ from rig.sim.twins.scene import SceneRenderer, Shot, yuv_to_bgr
 PLAIN, WHOLE, CHANGED, COMPOSED = "plain", "whole", "changed", "composed"
 NAP_S = 0.0002  # the render process's naps while frames are coming: ~1/8 of a frame at 20x
 IDLE_AFTER_S = 0.05  # and how long without a message before it sleeps until woken
+SLOT_WAIT_S = 10.0  # how long a camera waits for a free frame slot before it gives up
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -206,7 +208,8 @@ class RenderedFrame:
         return self._worker.collect(self._job)
 
     def cancel(self) -> bool:
-        """Nobody will want it (the camera stopped): its slot is written over later."""
+        """Nobody will want it (the camera stopped): its slot goes back to the others."""
+        self._worker.release(self._job)
         return True
 
 
@@ -260,6 +263,8 @@ class _RenderProcess:
         # world's thread then waited on it.
         self._lock = threading.RLock()
         self._ids = itertools.count()
+        self._free = deque(range(SLOTS))  # slots no frame still to be read is in
+        self._slots: dict[int, int] = {}  # job -> its slot, until read or cancelled
         self._failed: str | None = None
         atexit.register(self.stop)
 
@@ -277,8 +282,32 @@ class _RenderProcess:
 
     def submit(self, camera: int, kind, shot, seed, bank, keep) -> tuple[int, RenderedFrame]:
         job = next(self._ids)
-        self.post(("job", camera, job, kind, shot, seed, bank, keep))
+        slot = self._take_slot(job)
+        self.post(("job", camera, job, slot, kind, shot, seed, bank, keep))
         return job, RenderedFrame(self, job)
+
+    def _take_slot(self, job: int) -> int:
+        """A free slot for `job`. Every camera reads its frames a few behind, so one is
+        free unless many cameras run at once; then their reads free slots soon."""
+        deadline = time.monotonic() + SLOT_WAIT_S
+        while True:
+            with self._lock:
+                if self._free:
+                    slot = self._slots[job] = self._free.popleft()
+                    return slot
+            if time.monotonic() > deadline:
+                raise RigError(
+                    f"the simulated camera's render process has all its {SLOTS} frame slots "
+                    f"waiting to be read: more cameras at once than it is made for"
+                )
+            time.sleep(0.001)
+
+    def release(self, job: int) -> None:
+        """`job`'s slot is free again: its frame was read, or nobody will read it."""
+        with self._lock:
+            slot = self._slots.pop(job, None)
+            if slot is not None:
+                self._free.append(slot)
 
     def post(self, message: tuple) -> None:
         """A small message, in order with the jobs: by the shared ring, no system call."""
@@ -309,11 +338,15 @@ class _RenderProcess:
     def collect(self, job: int) -> bytes:
         """The JPEG of `job`, from the ring; waits for the process's word if not done."""
         with self._lock:
-            made = self._ring.read(job) if ORDERED_STORES else None
+            slot = self._slots.get(job)
+            if slot is None:
+                raise RigError(f"frame {job} of the simulated camera was read or dropped already")
+            made = self._ring.read(slot, job) if ORDERED_STORES else None
             if made is None:
                 self.send(("wait", job))
                 self._wait_for(("done", job))
-                made = self._ring.read(job)
+                made = self._ring.read(slot, job)
+            self.release(job)
         if made is None:
             raise RigError(f"the simulated camera lost frame {job}: its slot was written over")
         data, status = made
@@ -395,16 +428,16 @@ def _serve(conn: Connection, ring: FrameRing, inbox: MessageRing) -> None:
         message = work.popleft()
         op = message[0]
         if op == "job":
-            _, camera, job, kind, shot, seed, bank, keep = message
+            _, camera, job, slot, kind, shot, seed, bank, keep = message
             try:
                 kept = banks[camera]
                 made = makers[camera].make(kind, shot, seed, [kept[d] for d in bank])
             except Exception as e:  # reported to the camera, whose session stops on it
-                ring.write(job, f"{type(e).__name__}: {e}".encode(), FAILED)
+                ring.write(slot, job, f"{type(e).__name__}: {e}".encode(), FAILED)
             else:
                 if keep:
                     kept[job] = made
-                ring.write(job, made.jpeg)
+                ring.write(slot, job, made.jpeg)
             done = job
             for wanted in [w for w in waiting if w <= done]:
                 waiting.remove(wanted)

@@ -21,7 +21,7 @@ import struct
 import tempfile
 from pathlib import Path
 
-SLOTS = 32  # more than every camera's frames in flight together (8 each at most)
+SLOTS = 64  # a camera has at most 9 frames in flight: room for seven cameras at once
 SLOT_BYTES = 4 << 20  # a 1080p JPEG is well under 1 MB; the pages are only used as written
 _REST = struct.Struct("<qq")  # length, status
 HEADER = 24  # job id, length, status: 8 bytes each
@@ -49,7 +49,11 @@ def shared_file(size: int) -> int:
 
 
 class FrameRing:
-    """The slots, by job id; the render process writes, the session's process reads."""
+    """The slots; the render process writes, the session's process reads.
+
+    The session's process gives each job a free slot and takes it back once the frame
+    is read or nobody wants it, so a frame is never written over before it is read,
+    however far one camera's thread falls behind another's."""
 
     SIZE = SLOTS * (HEADER + SLOT_BYTES)
 
@@ -61,21 +65,21 @@ class FrameRing:
             for k in range(SLOTS):
                 self._ids[k * self.slot // 8] = -1  # no job 0 before it is made
 
-    def write(self, job: int, data: bytes, status: int = OK) -> None:
+    def write(self, slot: int, job: int, data: bytes, status: int = OK) -> None:
         if len(data) > SLOT_BYTES:
             data = (
                 f"a frame of {len(data)} bytes does not fit the render process's "
                 f"{SLOT_BYTES >> 20} MiB slots; make the camera smaller"
             ).encode()
             status = FAILED
-        at = (job % SLOTS) * self.slot
+        at = slot * self.slot
         self.map[at + HEADER : at + HEADER + len(data)] = data
         _REST.pack_into(self.map, at + 8, len(data), status)
         self._ids[at // 8] = job  # last: the slot is whole once its id is the job's
 
-    def read(self, job: int) -> tuple[bytes, int] | None:
+    def read(self, slot: int, job: int) -> tuple[bytes, int] | None:
         """(bytes, status) of `job`, or None while its slot holds another job."""
-        at = (job % SLOTS) * self.slot
+        at = slot * self.slot
         if self._ids[at // 8] != job:
             return None
         length, status = _REST.unpack_from(self.map, at + 8)
