@@ -251,7 +251,10 @@ class IrConfig(Section):
     full_current_ma: Range = (6.0, 9.0)  # at the peak on the fruit; CTR part spread
     seat_gap_mm: Range = (5.0, 8.0)  # palm to fruit when seated (estimate)
     background_ma: Range = (0.15, 0.35)  # reflection off fingers and stand when empty
-    ambient_ma: Range = (0.05, 0.4)  # lab light's IR, per session
+    # the room light's 940 nm at the palm, per session: indoor LED and fluorescent light
+    # carry little near-infrared, and the sensor looks between the fingers (estimate; a
+    # greenhouse's daylight carries far more: the plant rig file sets its own)
+    ambient_ma: Range = (0.03, 0.12)
     ambient_drift: float = Field(0.15, ge=0, description="fraction over minutes")
     supply_ripple: float = Field(0.003, ge=0, description="USB 5 V, relative rms")
 
