@@ -27,7 +27,8 @@ every threshold is a field of `AutoLabelConfig` (CLI flags or a TOML/JSON file):
    a separation: the fruit stayed. The level before the pull, not the one just before
    the drop: a fruit sliding out has already taken most of the tactile reading with it,
    and the IR never reads zero without a fruit (ambient light and the cover's own
-   reflection leave 25–50 counts), so a fraction of what is left proves nothing.
+   reflection leave 20–100 counts, the most in daylight), so a fraction of what is left
+   proves nothing.
 4. **Slip** (the fruit's skin sliding on the pads; the simulator's truth calls it slip
    above 0.5 mm/s): the fruit moves away from the palm, so the IR reflectance falls,
    and falls fast *for its level* (the IR falls about as 1/d² with the fruit's

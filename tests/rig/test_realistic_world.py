@@ -274,7 +274,7 @@ def test_the_labeller_agrees_with_the_truth_on_a_realistic_mixed_session(tmp_pat
 
 def test_a_fruit_that_slid_out_of_the_pads_before_the_load_cell_fell_is_a_failed_grasp(tmp_path):
     """Seed 9202's fifth trial, on a fixed point: the fruit slides until the tactile FSR
-    reads nothing, then the load cell falls. The IR still reads 40-odd counts with no
+    reads nothing, then the load cell falls. The IR still reads tens of counts with no
     fruit (ambient light), which once passed for "still held": a plant's separation."""
     from importlib import resources
 
