@@ -2,6 +2,8 @@
 clear error, not a hang, when the process is gone."""
 
 import socket
+import sys
+import threading
 
 import numpy as np
 import pytest
@@ -115,3 +117,38 @@ def test_a_camera_that_falls_behind_still_gets_its_frames():
     finally:
         slow.close()
         fast.close()
+
+
+def test_cameras_on_threads_of_one_process_each_get_every_frame():
+    # a study's sessions on one Dask worker's threads: jobs of several cameras reach the
+    # process in the order their ids were drawn, or a wait for a job is answered "done"
+    # once a later job is made, before its own; a tiny switch interval makes the
+    # threads change hands between drawing an id and posting the job
+    cameras = [FrameProcess(_maker()) for _ in range(3)]
+    errors: list[str] = []
+
+    def run(camera) -> None:
+        try:
+            in_flight = []
+            for i in range(300):
+                in_flight.append(camera.submit(PLAIN, _shot(i % 40), (7, i), (), False)[1])
+                if len(in_flight) > 3:
+                    in_flight.pop(0).result()
+            for frame in in_flight:
+                frame.result()
+        except RigError as e:
+            errors.append(str(e))
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        threads = [threading.Thread(target=run, args=(c,)) for c in cameras]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    finally:
+        sys.setswitchinterval(interval)
+        for camera in cameras:
+            camera.close()
+    assert errors == []

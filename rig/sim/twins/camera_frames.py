@@ -281,20 +281,18 @@ class _RenderProcess:
         return camera
 
     def submit(self, camera: int, kind, shot, seed, bank, keep) -> tuple[int, RenderedFrame]:
-        job = next(self._ids)
-        slot = self._take_slot(job)
-        self.post(("job", camera, job, slot, kind, shot, seed, bank, keep))
-        return job, RenderedFrame(self, job)
-
-    def _take_slot(self, job: int) -> int:
-        """A free slot for `job`. Every camera reads its frames a few behind, so one is
-        free unless many cameras run at once; then their reads free slots soon."""
+        """Ask for a frame, in a free slot. Every camera reads its frames a few behind,
+        so one is free unless many cameras run at once; then their reads free slots soon.
+        The id is drawn as the job is posted, under one lock: the process makes jobs in
+        the order they come and says a job is done once it has made any later one."""
         deadline = time.monotonic() + SLOT_WAIT_S
         while True:
             with self._lock:
                 if self._free:
+                    job = next(self._ids)
                     slot = self._slots[job] = self._free.popleft()
-                    return slot
+                    self.post(("job", camera, job, slot, kind, shot, seed, bank, keep))
+                    return job, RenderedFrame(self, job)
             if time.monotonic() > deadline:
                 raise RigError(
                     f"the simulated camera's render process has all its {SLOTS} frame slots "
