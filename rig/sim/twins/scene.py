@@ -170,7 +170,9 @@ class SceneRenderer:
             return hit
         w, h, g = self.w, self.h, key[0] / 200.0
         closing, amp = key[1] / 50.0, key[2]
-        y = np.clip(self.bg_y * g - amp // 2, 0, 255).astype(np.uint8)
+        # one saturating pass, rounded (numpy's clip and cast took four times as long,
+        # and a closing's every frame is a new view)
+        y = cv2.addWeighted(self.bg_y, g, self.bg_y, 0.0, -(amp // 2), dtype=cv2.CV_8U)
         du, dv = shot.wb
         # OpenCV takes a number as a Scalar here; its stubs type that argument as an array
         u = cv2.add(self.bg_u, du) if du >= 0 else cv2.subtract(self.bg_u, cast(Any, -du))
