@@ -18,7 +18,7 @@ from rig.config import load_rig
 from rig.errors import ConfigError
 from rig.factory import wire_simulators
 from rig.sim import draw_specimens
-from rig.sim.wire.wire_rig import WIRE_SIM_STALL_TIMEOUT_S
+from rig.sim.wire.wire_rig import MAGNET_PIN, WIRE_SIM_STALL_TIMEOUT_S
 from rig_suite.cli import main
 
 # a loopback address of this process's own (the SDK's report ports are fixed), so two test
@@ -189,3 +189,23 @@ def test_simulators_that_cannot_start_leave_nothing_behind(tmp_path):
         sims.__enter__()
     assert sims.fake is None and sims.board is None
     assert not sims.workdir.exists()  # a ResourceWarning would fail the test run, too
+
+
+def test_a_tomato_seated_before_the_boards_first_frame_stays_on_the_magnet_until_released():
+    """The runner engages the magnet just after the seat; the board's first frame may fall
+    between the two, and it must not read the pin's idle level as a release."""
+    config, specimens = _specimens(5, 1)
+    with wire_simulators(config, 5, specimens, host=HOST) as sims:
+        source, controller = sims.board.source, sims.fake.controller
+        sims.operator.seat(1, True)  # the magnet's pin still low: the engage is on its way
+        source(10_000_000)  # the board's first frame
+        assert sims.world.grasp.anchored
+        with controller.lock:
+            controller.cgpio[MAGNET_PIN] = 1  # the engage arrives
+        source(20_000_000)
+        assert sims.world.grasp.anchored
+        with controller.lock:
+            controller.cgpio[MAGNET_PIN] = 0  # the release
+        source(30_000_000)
+        assert not sims.world.grasp.anchored
+        assert sims.world.grasp.state == "successful_pick"

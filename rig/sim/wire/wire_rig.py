@@ -63,9 +63,18 @@ class _DrivenSource:
     def __init__(self, rig: "WireSimRig") -> None:
         self.rig = rig
         self.board = SimSensorBoard(rig.world, rig.config.board.rate_hz)
-        self._valve: bool | None = None
-        self._magnet: bool | None = None
         self._pressure = rig.config.outputs.pressure is not None
+        # The outputs as they stand before anything is seated. The world hears of a change
+        # only, and the first frame may come after the operator has hung the string and
+        # before the runner's engage reaches the controller: had the first frame set the
+        # world's magnet, it would have read the idle pin as a release (a CI run recorded a
+        # "pick" with no release fired).
+        self._valve = self._magnet = False
+        if rig.fake is not None:
+            outputs = rig.fake.cgpio_outputs
+            self._valve, self._magnet = bool(outputs[VALVE_PIN]), bool(outputs[MAGNET_PIN])
+        rig.world.valve_on = self._valve
+        rig.world.set_magnet(self._magnet)
 
     def __call__(self, t_ns: int):
         rig, world = self.rig, self.rig.world
