@@ -104,8 +104,9 @@ class SimSensorBoard(SimStream):
         return BoardReading(
             seq=self._seq,
             device_time_us=device_us,
-            accel=np.round(imu[:, :3] * scale_a, 5).tolist(),
-            gyro=np.round(imu[:, 3:] * scale_g, 6).tolist(),
+            # the arrays' own round(): the same values as np.round, without its wrapper
+            accel=(imu[:, :3] * scale_a).round(5).tolist(),
+            gyro=(imu[:, 3:] * scale_g).round(6).tolist(),
             ir=ir,
             tension=tension,
             tactile=tactile,

@@ -60,9 +60,11 @@ class RealisticBoardSignals:
         self.adc_noise = f.adc_noise_counts
         self._trial = None
         self._rng: np.random.Generator | None = None
-        self._adc = np.empty((0, 4))
+        # the ADC noise of the next samples, as Python floats: the sums and roundings
+        # below cost a third of this method on numpy scalars
+        self._adc: list[list[float]] = []
 
-    def _trial_noise(self) -> np.ndarray:
+    def _trial_noise(self) -> list[float]:
         w = self.world
         if self._trial != w.trial_index or self._rng is None:
             self._trial = w.trial_index
@@ -70,14 +72,13 @@ class RealisticBoardSignals:
             # single-part repeatability: each loading reads a little differently
             self.tension_fsr.gain = 1.0 + self._rng.normal(0, self.repeatability / 2)
             self.tactile_fsr.gain = 1.0 + self._rng.normal(0, self.repeatability / 2)
-            self._adc = np.empty((0, 4))
-        if len(self._adc) == 0:
+            self._adc = []
+        if not self._adc:
             block = self._rng.standard_normal((ADC_BLOCK, 4))
             block[:, :3] *= self.adc_noise
             block[:, 3] *= self.ir.ripple
-            self._adc = block
-        row, self._adc = self._adc[0], self._adc[1:]
-        return row
+            self._adc = block.tolist()[::-1]  # popped from the end: first row first
+        return self._adc.pop()
 
     def raw_counts(self, t_ns: int) -> tuple[np.ndarray, tuple[int, int, int]]:
         w = self.world

@@ -151,8 +151,13 @@ class ImuSampler:
             s[0], s[1], bz, s[9], s[10], s[11],
         ]  # fmt: skip
         out = self.parts.matrix @ np.array(physical)
-        out += self._offsets(t_s) + self._noise_row()
-        return np.clip(np.rint(out), -32768, 32767).astype(np.int64).reshape(3, 6)
+        out += self._offsets(t_s)
+        out += self._noise_row()
+        # the ufuncs in place: np.clip's wrapper alone cost as much as the product
+        np.rint(out, out=out)
+        np.minimum(out, 32767, out=out)
+        np.maximum(out, -32768, out=out)
+        return out.astype(np.int64).reshape(3, 6)
 
     def _offsets(self, t_s: float) -> np.ndarray:
         # the board's temperature moves over minutes: its offsets, once a second
