@@ -276,11 +276,12 @@ class FruitInGrasp:
 
     def _fly(self, p: list[float], dt: float, t_ns: int) -> None:
         """Out of the fingers (at `p`, moved in place): gravity, the string, a little drag."""
-        v = self.free_vel
+        v, m = self.free_vel, self.m_kg
         fx, fy, fz = self._pull(p, dt, t_ns)
-        for i, f in enumerate((fx, fy, fz)):
-            a = f / self.m_kg * 1000.0 - AIR_DAMPING_PER_S * v[i]
-            if i == 2:
-                a -= GRAVITY_MM_S2
-            v[i] += a * dt
-            p[i] += v[i] * dt
+        # written out per axis: this runs every step for the rest of a failed trial
+        v[0] += (fx / m * 1000.0 - AIR_DAMPING_PER_S * v[0]) * dt
+        v[1] += (fy / m * 1000.0 - AIR_DAMPING_PER_S * v[1]) * dt
+        v[2] += (fz / m * 1000.0 - AIR_DAMPING_PER_S * v[2] - GRAVITY_MM_S2) * dt
+        p[0] += v[0] * dt
+        p[1] += v[1] * dt
+        p[2] += v[2] * dt
