@@ -343,7 +343,9 @@ def test_at_80_by_24_every_trace_and_label_is_on_screen(tmp_path):
         assert seen[key] and seen[f"{key} label"] == short, key
 
 
-def test_the_live_grasp_state_is_a_strip_under_the_traces_and_each_change_is_said(tmp_path):
+def test_the_live_grasp_state_is_a_strip_under_the_traces_and_each_change_is_said(
+    tmp_path, monkeypatch
+):
     from protocols.console import panels
     from tests.protocols.test_live_grasp import Scripted
 
@@ -351,13 +353,23 @@ def test_the_live_grasp_state_is_a_strip_under_the_traces_and_each_change_is_sai
         tmp_path, "pick-assist", n=1, seed=3, classifier=Scripted("slip", at=150, until=200)
     )
     seen = {}
+    # everything the console says: the status line keeps only the latest, and the next
+    # grasp state can replace it in the same redraw (a run on a loaded machine missed it)
+    said: list[str] = []
+    say = OperatorConsole._say
+
+    def say_and_keep(app, text, severity="information"):
+        said.append(text)
+        say(app, text, severity)
+
+    monkeypatch.setattr(OperatorConsole, "_say", say_and_keep)
 
     async def scenario(app, pilot):
         strip = app.query_one("#grasp-strip")
         await until(lambda: app.grasp_now is not None)
         await until(lambda: "S" in str(strip.render()))
         seen["strip"] = str(strip.render())
-        await until(lambda: "corrective action: back_off on slip" in app.message)
+        await until(lambda: any("corrective action: back_off on slip" in t for t in said))
         await until(lambda: app.runner.results)
 
     app = drive(prepared, scenario)
