@@ -15,9 +15,12 @@ date on a lab machine. What keeps it safe there:
   is written; the only thing written is a label sidecar, through `datasets.labels`.
 """
 
+import contextlib
 import hmac
 import secrets
+import socket
 import sys
+import threading
 import traceback
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -109,12 +112,57 @@ class _Server(ThreadingHTTPServer):
     # is finished, not cut off with the process
     daemon_threads = False
 
+    def __init__(self, address, handler) -> None:
+        # connections open but with no request yet: a browser opens them ahead of need,
+        # and each would hold close() for the handler's whole timeout (30 s after Ctrl-C).
+        # Set first: a port in use makes the base class call server_close() at once.
+        self._waiting: set[socket.socket] = set()
+        self._waiting_lock = threading.Lock()
+        self._closing = False
+        super().__init__(address, handler)
+
+    def waiting_for_request(self, connection: socket.socket, waiting: bool) -> None:
+        with self._waiting_lock:
+            if not waiting:
+                self._waiting.discard(connection)
+            elif self._closing:  # taken just before the server stopped: nothing to wait for
+                _hang_up(connection)
+            else:
+                self._waiting.add(connection)
+
+    def server_close(self) -> None:
+        with self._waiting_lock:
+            self._closing = True
+            idle = list(self._waiting)
+        for connection in idle:  # their handlers read an end of stream and return
+            _hang_up(connection)
+        super().server_close()
+
+
+def _hang_up(connection: socket.socket) -> None:
+    with contextlib.suppress(OSError):
+        connection.shutdown(socket.SHUT_RDWR)
+
 
 class _Handler(BaseHTTPRequestHandler):
     server_state: ReviewServer
     server_version = "rig-label-serve"
     sys_version = ""
     timeout = 30  # a client that stops half-way through a request frees its thread
+    server: _Server
+
+    def setup(self) -> None:
+        super().setup()
+        self.server.waiting_for_request(self.connection, True)
+
+    def parse_request(self) -> bool:
+        # the request line has come: from here on close() lets the request finish
+        self.server.waiting_for_request(self.connection, False)
+        return super().parse_request()
+
+    def finish(self) -> None:
+        self.server.waiting_for_request(self.connection, False)
+        super().finish()
 
     def do_GET(self) -> None:  # noqa: N802 (the standard library's name)
         self._answer("GET")

@@ -357,6 +357,32 @@ def test_rig_label_serve_prints_its_address_and_stops_on_ctrl_c_or_sigterm(work,
     assert "stopped" in out
 
 
+def test_rig_label_serve_stops_at_once_though_a_browser_holds_a_connection_open(work):
+    """A browser opens connections ahead of need; one that never sends a request must not
+    keep the command running after Ctrl-C for the handler's 30 s timeout."""
+    command = [sys.executable, "-m", "rig_suite", "label", "serve", str(work)]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    idle = None
+    try:
+        lines = [proc.stdout.readline(), proc.stdout.readline()]
+        match = re.search(r"http://127\.0\.0\.1:(\d+)/\?token=([\w-]+)$", lines[1].strip())
+        assert match, lines
+        idle = socket.create_connection(("127.0.0.1", int(match[1])), timeout=10)
+        # a request on a second connection is answered only after the server has taken
+        # the first one (one accept loop, in order): its handler is then waiting
+        conn = http.client.HTTPConnection("127.0.0.1", int(match[1]), timeout=10)
+        conn.request("GET", f"/api/session?token={match[2]}")
+        assert conn.getresponse().status == 200
+        conn.close()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=10)
+        if idle is not None:
+            idle.close()
+    assert proc.returncode == 0, err
+    assert "stopped" in out
+
+
 def test_a_port_in_use_is_a_one_line_error(work, served, capsys):
     assert main(["label", "serve", str(work), "--port", str(served.port)]) == 2
     err = capsys.readouterr().out
