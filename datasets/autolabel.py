@@ -11,6 +11,13 @@ every threshold is a field of `AutoLabelConfig` (CLI flags or a TOML/JSON file):
    the first load-cell sample after the event at which the force has fallen by
    `release_drop_fraction` (0.5) of its value at the event, searched for
    `release_window_s` (0.3 s); with no such drop (a slack string), the event itself.
+   A person may press release just as a sliding fruit leaves the fingers (the two have
+   been seen within 10 ms of each other), and the load cell cannot tell that drop from a
+   separation. The IR can: a fruit still held stays where the release left it, while
+   one that left goes on moving away from the palm. So where the failure below is not
+   earlier than the release, and the IR over `held_window_s` from `held_window_s` after
+   the drop reads less than `gone_ir_fraction` (0.8) of its level in the
+   `before_drop_samples` (8) samples before it, the drop is the failure.
 3. **Failure** (the fruit left the fingers): the load cell must first have carried
    `carry_force_n` (0.5 N); the failure is the first later sample below `empty_force_n`
    (0.25 N) that stays below it for `empty_hold_s` (0.2 s) or to the end — the fingers
@@ -63,7 +70,9 @@ from datasets.errors import DatasetError
 from datasets.labels import AUTO, TrialLabels
 from datasets.trialdata import TrialData
 
-METHOD = "force-events-ir-v3"  # v3: a plant separation judged against the level before the pull
+# v3: a plant separation judged against the level before the pull; v4: a release as the
+# fruit slid out is a failure
+METHOD = "force-events-ir-v4"
 
 
 @dataclass(frozen=True)
@@ -78,6 +87,8 @@ class AutoLabelConfig:
     ring_samples: int = 15
     held_fraction: float = 0.6
     held_window_s: float = 0.2
+    gone_ir_fraction: float = 0.8
+    before_drop_samples: int = 8
     ir_empty_fraction: float = 0.1
     tactile_empty_counts: float = 20.0
     slope_samples: int = 15
@@ -152,7 +163,10 @@ def propose(
     failure = _failure(t, force, span_start, span_end, ir, tactile, cfg)
     separation = _separation(trial, force, span_start, span_end, failure, cfg)
     if separation is not None and failure is not None:
-        failure = None  # the drop after the release was the separation
+        if _moved_away(t, separation, ir, cfg):
+            separation = None  # released as the fruit slid out: the drop was the failure
+        else:
+            failure = None  # the drop after the release was the separation
     elif (
         failure is not None
         and not trial.event_times("release_fired")
@@ -196,6 +210,24 @@ def _still_held(t, drop_ns: int, pull_ns: int, ir, tactile, cfg) -> bool:
         if level > 2 * floor:
             return float(np.median(x[after])) >= cfg.held_fraction * level
     return False
+
+
+def _moved_away(t, drop_ns: int, ir, cfg) -> bool:
+    """Whether the IR says the fruit went on moving away from the palm after a drop.
+
+    A fruit the fingers still hold stays about where it was, or the pads relax it back;
+    one that left them is gone within tens of milliseconds. In 70 released trials of the
+    realistic world (seven 20-trial `mixed` sessions) the picks read 0.91 of the level
+    or more, the two fruits that left as the release came 0.57 and 0.64."""
+    if ir is None:
+        return False
+    i = int(np.searchsorted(t, drop_ns, side="left"))
+    n = max(1, int(round(cfg.held_window_s * _rate(t))))
+    if i < 1 or i + 2 * n > len(t):
+        return False
+    before = float(np.median(ir[max(0, i - cfg.before_drop_samples) : i]))
+    after = float(np.median(ir[i + n : i + 2 * n]))  # past the drop's own ringing
+    return after < cfg.gone_ir_fraction * before
 
 
 def _first(times: list[int], default: int) -> int:

@@ -22,6 +22,8 @@ THRESHOLD_HELP = {
     "ring_samples": "failure: the force's running median over this many samples",
     "held_fraction": "separation without a release: tactile/IR kept, fraction",
     "held_window_s": "separation without a release: window either side, s",
+    "gone_ir_fraction": "release as the fruit left: IR after the drop below this of before",
+    "before_drop_samples": "release as the fruit left: IR's level before, samples",
     "ir_empty_fraction": "failure fallback: IR below this of its level",
     "tactile_empty_counts": "failure fallback: tactile below this, counts",
     "slope_samples": "slip: samples in the centred slope window",

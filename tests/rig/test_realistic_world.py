@@ -288,3 +288,23 @@ def test_a_fruit_that_slid_out_of_the_pads_before_the_load_cell_fell_is_a_failed
     assert fifth.trial == 5
     assert fifth.true_outcome == "failed_grasp" and fifth.outcome == "failed_grasp"
     assert fifth.agreement >= 0.98
+
+
+def test_a_release_pressed_as_the_fruit_slides_out_is_a_failed_grasp(tmp_path):
+    """Seed 134's first trial, on the magnet: the operator presses release 9 ms before the
+    sliding fruit leaves the fingers, so the load cell falls at the release whichever
+    happened. The IR goes on falling as the fruit moves away, which a held fruit's does
+    not; the labeller once called this trial a successful pick."""
+    from datasets.labelling import label_session
+    from datasets.score import truth_events
+    from datasets.trialdata import read_trial
+
+    prepared = start_session("pick", 3, seed=134, out=tmp_path)
+    prepared.run()
+    trial = read_trial(prepared.session.path / "trial-0001.mcap", truth=True)
+    (released,) = trial.event_times("release_fired")
+    left = truth_events(trial)["failure_ns"]
+    assert left is not None and abs(released - left) < 20_000_000  # the case, still
+    first = label_session(prepared.session.path, score=True)[0].score
+    assert first.true_outcome == "failed_grasp" and first.outcome == "failed_grasp"
+    assert first.agreement >= 0.95
