@@ -198,18 +198,24 @@ def _still_held(t, drop_ns: int, pull_ns: int, ir, tactile, cfg) -> bool:
     time after the drop; a fruit that left the fingers takes both with it."""
     if ir is None or tactile is None:
         return False
-    i = int(np.searchsorted(t, drop_ns, side="left"))
-    i_pull = int(np.searchsorted(t, pull_ns, side="left"))
-    n = max(1, int(round(cfg.held_window_s * _rate(t))))
-    if i + 2 * n > len(t):
+    after = _after_drop(t, drop_ns, cfg)
+    if after is None:
         return False
-    before = slice(max(0, i_pull - n), max(1, i_pull))
-    after = slice(i + n, i + 2 * n)  # past the drop's own ringing
+    i_pull = int(np.searchsorted(t, pull_ns, side="left"))
+    before = slice(max(0, i_pull - (after.stop - after.start)), max(1, i_pull))
     for x, floor in ((tactile, cfg.tactile_empty_counts), (ir, cfg.ir_floor_counts)):
         level = float(np.median(x[before]))
         if level > 2 * floor:
             return float(np.median(x[after])) >= cfg.held_fraction * level
     return False
+
+
+def _after_drop(t, drop_ns: int, cfg) -> slice | None:
+    """The samples over `held_window_s` from `held_window_s` after a drop (past its own
+    ringing), or None where the trial ends before them."""
+    i = int(np.searchsorted(t, drop_ns, side="left"))
+    n = max(1, int(round(cfg.held_window_s * _rate(t))))
+    return slice(i + n, i + 2 * n) if i + 2 * n <= len(t) else None
 
 
 def _moved_away(t, drop_ns: int, ir, cfg) -> bool:
@@ -219,15 +225,12 @@ def _moved_away(t, drop_ns: int, ir, cfg) -> bool:
     one that left them is gone within tens of milliseconds. In 70 released trials of the
     realistic world (seven 20-trial `mixed` sessions) the picks read 0.91 of the level
     or more, the two fruits that left as the release came 0.57 and 0.64."""
-    if ir is None:
-        return False
+    after = _after_drop(t, drop_ns, cfg)
     i = int(np.searchsorted(t, drop_ns, side="left"))
-    n = max(1, int(round(cfg.held_window_s * _rate(t))))
-    if i < 1 or i + 2 * n > len(t):
+    if ir is None or after is None or i < 1:
         return False
     before = float(np.median(ir[max(0, i - cfg.before_drop_samples) : i]))
-    after = float(np.median(ir[i + n : i + 2 * n]))  # past the drop's own ringing
-    return after < cfg.gone_ir_fraction * before
+    return float(np.median(ir[after])) < cfg.gone_ir_fraction * before
 
 
 def _first(times: list[int], default: int) -> int:
