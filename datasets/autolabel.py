@@ -40,19 +40,23 @@ every threshold is a field of `AutoLabelConfig` (CLI flags or a TOML/JSON file):
    above 0.5 mm/s): the fruit moves away from the palm, so the IR reflectance falls,
    and falls fast *for its level* (the IR falls about as 1/d² with the fruit's
    distance d, so a relative rate is a speed over a distance). The pads' own shear as
-   the load rises moves the fruit too, but slower. A sample is slipping where the
-   least-squares slope over `slope_samples` (15) centred samples of IR, divided by the
-   IR's level above `ir_floor_counts` (20), falls faster than `ir_slip_rate` (0.6 per
-   second), or that of tactile (by its level above `tactile_floor_counts`, 5) faster
-   than `tactile_slip_rate` (2.5 per second), while the load cell carries at least
-   `slip_min_force_n` (0.3 N). Runs closer than `merge_gap_s` (0.05 s) merge; runs
-   shorter than `min_slip_s` (0.03 s), or over which IR and tactile together fell less
-   than `min_drop_counts` (8), are noise and dropped. Slips end at the failure or the
-   separation at the latest. The slope window smears a run's start by half a window,
-   so each start is moved to the first sample at which IR or tactile has left its
-   level before the run (the median of the `slope_samples` before it) by
-   `onset_margin_counts` (3 counts, about four times the ADC noise), never back into
-   the slip before.
+   the load rises moves the fruit too, as far per newton as the pads are soft, so how
+   fast the IR may fall without a slip grows with how fast the load rises: a slow
+   slide under a steady load and the pads' give under a load rising at 3–4 N/s move
+   the IR alike, and only the load cell tells them apart. A sample is slipping where
+   the least-squares slope over `slope_samples` (15) centred samples of IR, divided by
+   the IR's level above `ir_floor_counts` (20), falls faster than `ir_slip_rate` (0.2
+   per second) plus `ir_shear_per_newton` (0.15) for each N/s the load cell's force
+   rises over the same window, or that of tactile (by its level above
+   `tactile_floor_counts`, 5) faster than `tactile_slip_rate` (2.5 per second), while
+   the load cell carries at least `slip_min_force_n` (0.3 N). Runs closer than
+   `merge_gap_s` (0.05 s) merge; runs shorter than `min_slip_s` (0.03 s), or over
+   which IR and tactile together fell less than `min_drop_counts` (8), are noise and
+   dropped. Slips end at the failure or the separation at the latest. The slope window
+   smears a run's start by half a window, so each start is moved to the first sample
+   at which IR or tactile has left its level before the run (the median of the
+   `slope_samples` before it) by `onset_margin_counts` (3 counts, about four times the
+   ADC noise), never back into the slip before.
 
 On simulated sessions `rig label --score` compares the result with `/sim/truth`.
 """
@@ -71,8 +75,9 @@ from datasets.labels import AUTO, TrialLabels
 from datasets.trialdata import TrialData
 
 # v3: a plant separation judged against the level before the pull; v4: a release as the
-# fruit slid out is a failure
-METHOD = "force-events-ir-v4"
+# fruit slid out is a failure; v5: the IR's slip rate allows for the pads' shear under a
+# rising load
+METHOD = "force-events-ir-v5"
 
 
 @dataclass(frozen=True)
@@ -92,7 +97,8 @@ class AutoLabelConfig:
     ir_empty_fraction: float = 0.1
     tactile_empty_counts: float = 20.0
     slope_samples: int = 15
-    ir_slip_rate: float = 0.6
+    ir_slip_rate: float = 0.2
+    ir_shear_per_newton: float = 0.15
     tactile_slip_rate: float = 2.5
     ir_floor_counts: float = 20.0
     tactile_floor_counts: float = 5.0
@@ -328,8 +334,11 @@ def _slips(t, force, ir, tactile, span_start, end_ns, cfg) -> list[tuple[int, in
     window = cfg.slope_samples | 1
     moving = np.zeros(len(t), dtype=bool)
     signals = []
+    # how fast the load rises (N/s): the pads' shear under it moves the fruit as well
+    with np.errstate(invalid="ignore"):
+        loading = np.nan_to_num(np.maximum(_slope(force, window, rate), 0.0))
     for x, threshold, floor in (
-        (ir, cfg.ir_slip_rate, cfg.ir_floor_counts),
+        (ir, cfg.ir_slip_rate + cfg.ir_shear_per_newton * loading, cfg.ir_floor_counts),
         (tactile, cfg.tactile_slip_rate, cfg.tactile_floor_counts),
     ):
         if x is None:

@@ -308,3 +308,24 @@ def test_a_release_pressed_as_the_fruit_slides_out_is_a_failed_grasp(tmp_path):
     first = label_session(prepared.session.path, score=True)[0].score
     assert first.true_outcome == "failed_grasp" and first.outcome == "failed_grasp"
     assert first.agreement >= 0.95
+
+
+def test_a_slow_slide_under_a_steady_load_is_labelled_slip_throughout(tmp_path):
+    """Seed 9700's first trial: the fruit slides for a second, fast at first, then slower
+    than the pads' give under a rising load moves the IR, then fast again as it leaves.
+    Judged by the IR's rate alone (v4) the slow middle was no slip, a third of the slide;
+    allowing for how fast the load rises (v5), the IR falls faster than the pads' give
+    explains, and it is slip."""
+    from datasets.autolabel import propose
+    from datasets.score import score_trial, truth_events
+    from datasets.trialdata import read_trial
+
+    prepared = start_session("mixed", 1, seed=9700, out=tmp_path)
+    prepared.run()
+    trial = read_trial(prepared.session.path / "trial-0001.mcap", truth=True)
+    ((slip_start, slip_end),) = truth_events(trial)["slips"]
+    assert slip_end - slip_start > 800_000_000  # the case, still: one long slide
+    labels = propose(trial, "test")
+    covered = sum(max(0, min(b, slip_end) - max(a, slip_start)) for a, b in labels.slips)
+    assert covered >= 0.9 * (slip_end - slip_start)
+    assert score_trial(trial, labels).agreement >= 0.99
