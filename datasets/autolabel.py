@@ -335,8 +335,7 @@ def _slips(t, force, ir, tactile, span_start, end_ns, cfg) -> list[tuple[int, in
     moving = np.zeros(len(t), dtype=bool)
     signals = []
     # how fast the load rises (N/s): the pads' shear under it moves the fruit as well
-    with np.errstate(invalid="ignore"):
-        loading = np.nan_to_num(np.maximum(_slope(force, window, rate), 0.0))
+    loading = np.maximum(np.nan_to_num(_slope(force, window, rate)), 0.0)
     for x, threshold, floor in (
         (ir, cfg.ir_slip_rate + cfg.ir_shear_per_newton * loading, cfg.ir_floor_counts),
         (tactile, cfg.tactile_slip_rate, cfg.tactile_floor_counts),
