@@ -41,6 +41,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from multiprocessing.connection import Connection
 from pathlib import Path
 
+import cv2
 import numpy as np
 import simplejpeg
 
@@ -375,6 +376,9 @@ class _RenderProcess:
 
 def serve(conn: Connection, ring: FrameRing, inbox: MessageRing) -> None:
     """The render process: make frames as asked, in order, until told to stop."""
+    # OpenCV's own worker threads split each call over every core; here they only take
+    # the world's core, and their hand-offs cost a third again of the frames' CPU
+    cv2.setNumThreads(1)
     try:
         _serve(conn, ring, inbox)
     except (EOFError, OSError):  # the session's process has gone
