@@ -50,7 +50,9 @@ class SegmentedJpeg:
         ]
         data = self._imencode(np.zeros((height, width, 3), np.uint8))
         self.header = data[: _scan_start(data)]
-        self._markers = [_MARKERS[k % 8] for k in range(self.count - 1)] + [_EOI]
+        markers = [_MARKERS[k % 8] for k in range(self.count - 1)] + [_EOI]
+        self._parts: list[bytes] = [self.header] * (2 * self.count + 1)
+        self._parts[2::2] = markers
 
     def pixels(self, r0: int, c0: int, r1: int, c1: int) -> tuple[int, int, int, int]:
         """The pixel box (x0, y0, x1, y1) of segment rows r0..r1-1 and columns c0..c1-1."""
@@ -83,10 +85,13 @@ class SegmentedJpeg:
 
     def splice(self, segments: list[bytes]) -> bytes:
         """One frame from `count` segments in raster order."""
-        parts = [self.header]
-        for segment, marker in zip(segments, self._markers, strict=True):
-            parts.append(segment)
-            parts.append(marker)
+        if len(segments) != self.count:
+            raise ValueError(f"{len(segments)} segments for a frame of {self.count}")
+        # header, segment, marker, segment, marker, …: filled by slices, not a loop of
+        # appends (a frame has hundreds of segments, and the render process makes ~1000
+        # frames a trial)
+        parts = self._parts.copy()
+        parts[1::2] = segments
         return b"".join(parts)
 
     def _imencode(self, bgr: np.ndarray) -> bytes:
