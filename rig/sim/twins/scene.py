@@ -220,8 +220,8 @@ class SceneRenderer:
 
     def render(self, shot: Shot, rng: np.random.Generator, only=None) -> tuple:
         """The Y, U, V planes of `shot` and its `drawn_box`; `rng` is this frame's own
-        draw. With `only` (a pixel box holding the drawn box) the Y plane is rendered
-        inside that box alone; the rest of it is undefined."""
+        draw. With `only` (a pixel box holding the drawn box) the planes are rendered
+        inside that box alone; the rest of them is undefined."""
         w, h = self.w, self.h
         # sensor noise at this frame's gain: uniform, zero-mean, from a shifted bank field
         amp = noise_width(shot)
@@ -232,11 +232,14 @@ class SceneRenderer:
         noise = field[oy : oy + h, ox : ox + w]
         if only is None:
             y = cv2.add(base_y, noise)
+            u, v = base_u.copy(), base_v.copy()
         else:
-            y = np.empty_like(base_y)
+            # only the box is encoded: the planes' other pixels are never copied
+            y, u, v = np.empty_like(base_y), np.empty_like(base_u), np.empty_like(base_v)
             a0, b0, a1, b1 = only
             cv2.add(base_y[b0:b1, a0:a1], noise[b0:b1, a0:a1], dst=y[b0:b1, a0:a1])
-        u, v = base_u.copy(), base_v.copy()
+            half = np.s_[b0 // 2 : b1 // 2, a0 // 2 : a1 // 2]
+            u[half], v[half] = base_u[half], base_v[half]
         g = shot.gain
         drawn = self.drawn_box(shot)
         if drawn is not None:
