@@ -377,7 +377,7 @@ class _RenderProcess:
 def serve(conn: Connection, ring: FrameRing, inbox: MessageRing) -> None:
     """The render process: make frames as asked, in order, until told to stop."""
     # OpenCV's own worker threads split each call over every core; here they only take
-    # the world's core, and their hand-offs cost a third again of the frames' CPU
+    # the world's core, and waking and waiting for them took a third of this process's CPU
     cv2.setNumThreads(1)
     try:
         _serve(conn, ring, inbox)
