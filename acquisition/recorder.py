@@ -3,7 +3,7 @@
 Devices call `put()` from their own threads; only the writer thread touches the mcap
 `Writer` (it has no lock). The file is written as `trial-NNNN.mcap.partial`, flushed and
 fsynced every second and at every phase change so that a crash loses at most a second,
-then finished, fsynced and renamed.
+then finished, fsynced and renamed. A phase change waits for the flush, not the fsync.
 """
 
 import hashlib
@@ -187,7 +187,9 @@ class TrialRecorder:
     def flush(self, wait: bool = True) -> None:
         """Flush and fsync everything queued so far (a phase change).
 
-        With `wait`, returns once it is on disk: a crash from then on loses nothing before it.
+        With `wait`, returns once the writer has handed it to the OS: a killed process from
+        then on loses nothing before it. The writer fsyncs it straight after, before it
+        writes anything newer; the caller does not wait for the disk.
         """
         if self._thread is None:
             raise RecordingError(f"{self.path.name}: flush() needs a started recorder")
@@ -288,11 +290,17 @@ class TrialRecorder:
                         self._cond.notify_all()
                     return
                 if flush != self._flush_done or now - last_sync >= self._fsync_interval:
-                    self._sync(writer)
-                    last_sync = now
+                    # the flush is done once the OS has the bytes: a killed process loses
+                    # nothing the OS has. The fsync follows before anything newer is written,
+                    # so a power cut loses the same bytes whether the runner waited for it or
+                    # not; waiting would only hold the arm, or the simulated world (0.11 s of
+                    # fsyncs in five slip trials of full-size frames on this project's machine)
+                    writer.flush()
                     with self._cond:
                         self._flush_done = flush
                         self._cond.notify_all()
+                    os.fsync(self._file.fileno())
+                    last_sync = now
         except BaseException as e:  # stored and re-raised to the runner on its next call
             with self._cond:
                 self._error = e

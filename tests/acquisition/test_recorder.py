@@ -3,6 +3,7 @@
 import dataclasses
 import hashlib
 import json
+import os
 import shutil
 import threading
 import time
@@ -332,6 +333,37 @@ def test_data_flushed_before_a_crash_is_recovered(tmp_path):
     assert metadata["trial"] == {"trial": "1", "seed": "7"}
     assert metadata["outcome"]["status"] == "crashed"
     assert metadata["outcome"]["recovered_messages"] == "51"
+
+
+def test_a_flush_returns_once_the_os_has_the_data_and_the_fsync_follows(tmp_path, monkeypatch):
+    rec = recorder(tmp_path, [FORCE, EVENTS]).start()
+    rec.flush()  # the writer's first fsyncs, before the slow disk below
+    fsyncs_entered: list[int] = []
+    fsyncs_finished: list[int] = []
+    disk_may_finish = threading.Event()
+    real_fsync = os.fsync
+
+    def slow_disk(fd: int) -> None:
+        fsyncs_entered.append(fd)
+        disk_may_finish.wait(DISK_DEADLINE_S)  # bounded: a flush that waits for it fails below
+        real_fsync(fd)
+        fsyncs_finished.append(fd)
+
+    monkeypatch.setattr(os, "fsync", slow_disk)
+    for i in range(50):
+        rec.put(force(i))
+    rec.put(event(0, "pull_started"))
+    rec.flush()
+
+    # the runner goes on while the disk is still busy, and a kill -9 now keeps all 51
+    assert fsyncs_finished == []
+    assert scanned_messages(rec.partial_path) == 51
+    deadline = time.monotonic() + DISK_DEADLINE_S
+    while not fsyncs_entered and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert fsyncs_entered, "the writer never fsynced the flushed data"
+    disk_may_finish.set()
+    assert rec.finish({"status": "ok"}).messages == {"/force": 50, "/events": 1}
 
 
 def test_recovery_never_overwrites_a_recovered_file(tmp_path):
