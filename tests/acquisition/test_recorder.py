@@ -336,20 +336,25 @@ def test_data_flushed_before_a_crash_is_recovered(tmp_path):
 
 
 def test_a_flush_returns_once_the_os_has_the_data_and_the_fsync_follows(tmp_path, monkeypatch):
-    rec = recorder(tmp_path, [FORCE, EVENTS]).start()
-    rec.flush()  # the writer's first fsyncs, before the slow disk below
+    rec = recorder(tmp_path, [FORCE, EVENTS])
     fsyncs_entered: list[int] = []
     fsyncs_finished: list[int] = []
     disk_may_finish = threading.Event()
     real_fsync = os.fsync
 
     def slow_disk(fd: int) -> None:
-        fsyncs_entered.append(fd)
-        disk_may_finish.wait(DISK_DEADLINE_S)  # bounded: a flush that waits for it fails below
+        # only the fsync of the flush below is slow: it is the first with all 51 in the file
+        # (finish() fsyncs the folder after the rename, when there is no .partial)
+        slow = rec.partial_path.exists() and scanned_messages(rec.partial_path) >= 51
+        if slow:
+            fsyncs_entered.append(fd)
+            disk_may_finish.wait(DISK_DEADLINE_S)  # bounded: a flush that waits here fails
         real_fsync(fd)
-        fsyncs_finished.append(fd)
+        if slow:
+            fsyncs_finished.append(fd)
 
     monkeypatch.setattr(os, "fsync", slow_disk)
+    rec.start()
     for i in range(50):
         rec.put(force(i))
     rec.put(event(0, "pull_started"))
