@@ -31,14 +31,18 @@ than the ideal world with its cache in the same run.
 
 Run from the repository root:
 
-    .venv/bin/python bench/bench_sim.py [--trials 10] [--seed 7]
+    .venv/bin/python bench/bench_sim.py [--trials 10] [--seed 7] [--rounds 1]
 
-It prints a table and writes bench/results/sim.json.
+`--rounds N` runs the whole set N times over, each round in its own rotated order, and
+reports the ratio of every round beside the ratio of all of them: on a shared machine
+one round's ratio moves by several hundredths from run to run, so a single round says
+little about a change of that size. It prints a table and writes bench/results/sim.json.
 """
 
 import argparse
 import json
 import os
+import statistics
 import tempfile
 import time
 from collections import Counter
@@ -157,29 +161,41 @@ def run_once(protocol: str, trials: int, seed: int, mode: str) -> dict:
     }
 
 
+def _x_realtime(runs: list[dict]) -> float:
+    """Simulated seconds per wall second over `runs` together."""
+    return sum(r["simulated_s"] for r in runs) / sum(r["wall_s"] for r in runs)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--trials", type=int, default=10, help="trials per protocol (default 10)")
     p.add_argument("--seed", type=int, default=7, help="session seed (default 7)")
+    p.add_argument(
+        "--rounds", type=int, default=1, help="times over, each in its own order (default 1)"
+    )
     args = p.parse_args(argv)
     if args.trials < 1:
         p.error("--trials must be at least 1")
+    if args.rounds < 1:
+        p.error("--rounds must be at least 1")
 
     # Warm-up, not reported: the first start_session pays for lazy imports (toppra, cv2, ...).
     for mode in ("realistic", "ideal_cache_on"):
         run_once(PROTOCOLS[0], 1, args.seed, mode)
     runs = []
     # Rotate the order so that a slow patch of a noisy machine does not favour one mode.
-    for i, protocol in enumerate(PROTOCOLS):
-        order = MODES[i % 3 :] + MODES[: i % 3]
-        for mode in order:
-            r = run_once(protocol, args.trials, args.seed, mode)
-            runs.append(r)
-            print(
-                f"  {protocol:4} {mode:15}: {r['wall_s']:.2f} s wall, "
-                f"{r['x_realtime_simulated']:.1f}x real time, outcomes {r['outcomes']}",
-                flush=True,
-            )
+    for round_ in range(args.rounds):
+        for i, protocol in enumerate(PROTOCOLS):
+            turn = (i + round_) % 3
+            for mode in MODES[turn:] + MODES[:turn]:
+                r = run_once(protocol, args.trials, args.seed, mode)
+                r["round"] = round_
+                runs.append(r)
+                print(
+                    f"  {protocol:4} {mode:15}: {r['wall_s']:.2f} s wall, "
+                    f"{r['x_realtime_simulated']:.1f}x real time, outcomes {r['outcomes']}",
+                    flush=True,
+                )
 
     totals = {}
     for mode in MODES:
@@ -223,6 +239,14 @@ def main(argv=None) -> int:
     real, ideal = totals["realistic"], totals["ideal_cache_on"]
     # simulated seconds per wall second, realistic over ideal with its cache (same run)
     ratio = round(real["x_realtime_simulated"] / ideal["x_realtime_simulated"], 3)
+    by_round = [
+        round(
+            _x_realtime([r for r in runs if r["round"] == k and r["mode"] == "realistic"])
+            / _x_realtime([r for r in runs if r["round"] == k and r["mode"] == "ideal_cache_on"]),
+            3,
+        )
+        for k in range(args.rounds)
+    ]
 
     header = (
         f"{'protocol':8} {'mode':15} {'wall s':>7} {'sim s':>7} {'rec s':>7} "
@@ -254,6 +278,11 @@ def main(argv=None) -> int:
         )
     print("50 trials = wall time (prepare + run) per trial x 50; 'encoded' = frames rendered")
     print(f"realistic / ideal with cache, x real time (same run): {ratio:.3f}")
+    if args.rounds > 1:
+        print(
+            f"  by round: {', '.join(f'{x:.3f}' for x in by_round)} "
+            f"(median {statistics.median(by_round):.3f})"
+        )
     for name, t in totals.items():
         verdict = "meets" if t["meets_target"] else "MISSES"
         print(
@@ -266,10 +295,11 @@ def main(argv=None) -> int:
     record = {
         "benchmark": "bench_sim",
         "machine": machine(),
-        "args": {"trials": args.trials, "seed": args.seed},
+        "args": {"trials": args.trials, "seed": args.seed, "rounds": args.rounds},
         "runs": runs,
         "totals": totals,
         "ratio_realistic_over_ideal_cache_on": ratio,
+        "ratio_by_round": by_round,
     }
     out.write_text(json.dumps(record, indent=2) + "\n")
     print(f"wrote {out}")
