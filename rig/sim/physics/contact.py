@@ -45,6 +45,11 @@ class FruitInGrasp:
         self.torsion_damping = g.torsion_damping_n_mm_s
         self.inertia_kg_mm2 = 0.4 * self.m_kg * self.r * self.r
         self.string_damping = cfg.string.damping_n_s_per_mm
+        # the pressure (fraction of the working one) that bends the fingers onto this
+        # fruit: below it they do not touch it; above it the rest presses them on it
+        f = cfg.fingers
+        blocked = max(0.0, (f.open_gap_mm - tomato.diameter_mm) / (2 * f.finger_length_mm))
+        self.touch_pressure = min(blocked / f.empty_close_rad, 0.95)
         # the fruit's place along the fingers, from the nominal seat (+ towards the tips)
         self.seat_mm = tomato.seat_offset_mm
         self.x = 0.0  # fruit centre from its seat (mm): pad shear + interface slide + settle
@@ -187,15 +192,23 @@ class FruitInGrasp:
             contact = (1.0 + sp.wedge_gain * out) * (1.0 - out**6)
         else:
             contact = 0.0
-        n = pressure * sp.grip_force_n * max(0.0, contact)
+        # `grip_force_n` at the working pressure; what bends the fingers to the fruit
+        # does not press on it
+        touch = self.touch_pressure
+        pressing = max(0.0, (pressure - touch) / (1.0 - touch))
+        n = pressing * sp.grip_force_n * max(0.0, contact)
         self.normal_n = n
-        if pressure > 0.5:
+        if pressing > 0.5:
             self.t_pressed_s += dt
-            # the pads conform and draw the fruit towards the palm; no skin slides
+            # the pads conform and draw the fruit towards the palm once pressed on it (the
+            # grip then holds far more than the draw asks); no skin slides
             self.settle_mm = -sp.settle_mm * (1.0 - math.exp(-self.t_pressed_s / sp.settle_time_s))
-        if pressure < 0.2 and self.u_mm == 0.0:
+        if pressing == 0.0 and self.u_mm == 0.0:
             self.friction_n = 0.0
-            return  # not yet gripped: the stand's mount holds it where it was seated
+            if gripper_vel[0] or gripper_vel[1] or gripper_vel[2]:
+                # the fingers never closed on it: the arm moves off without the fruit
+                self._leave(gripper_mm, (0.0, 0.0, 0.0), t_ns)
+            return  # not yet gripped: the stand's mount (or the plant) holds it
 
         # the fruit on its sheared pads
         k = sp.pad_shear_n_per_mm * max(min(contact, 1.0), 0.05)

@@ -106,8 +106,9 @@ class Gripper:
         # closing: to the fruit, or to each other; fast once the fruit has gone
         phi, phi_rate = self.phi, self.phi_rate
         if fruit_between is not None:
+            # the free bend grows with the pressure until the fruit stops it
             blocked = max(0.0, (self.open_gap - fruit_between) / (2 * self.length))
-            goal = min(p, 1.0) * blocked
+            goal = min(min(p, 1.0) * self.empty_close, blocked)
             k = min(1.0, dt / self.tau_p)
             for i in (0, 1):
                 rate = (goal - phi[i]) * k / dt
