@@ -41,6 +41,11 @@ class PlannedTrial(_Record):
     mount: Literal["fixed_point", "magnet"] | None = Field(
         None, description="where the string is tied, for a protocol that draws it per trial"
     )
+    grip_fraction: float | None = Field(
+        None,
+        description="the pressure regulator's setting, fraction of the working pressure, "
+        "for a protocol that draws it per trial",
+    )
 
 
 class ProtocolOrigin(_Record):

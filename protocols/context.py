@@ -79,10 +79,12 @@ class TrialContext:
             yield
 
     def close_gripper(self) -> None:
-        """Close the fingers on the tomato and let the pressure settle (`[trial] close_s`)."""
+        """Close the fingers on the tomato and let the pressure settle (`[trial] close_s`);
+        at the grip drawn for the trial, where its protocol draws one."""
         self.phase("closing")
+        grip = self._runner.set_grip(self.trial)
         self._runner.rig.valve.engage()
-        self.event("gripper_closed")
+        self.event("gripper_closed", **({} if grip is None else {"grip_fraction": grip}))
         self.wait(self.timing.close_s)
 
     def pull(self, until: Callable[[], bool] | None = None) -> bool:

@@ -65,7 +65,7 @@ from protocols.updates import (
     Update,
 )
 from rig.assembly import Rig
-from rig.errors import LimitError, RigError
+from rig.errors import ConfigError, LimitError, RigError
 from rig.safety import motion_check
 from rig.samples import Event, Sample
 from trajectories import Pose, Trajectory, plan_line, pull_target
@@ -591,6 +591,18 @@ class TrialRunner(RunnerRequests):
             return None
         age_ms = (self.rig.clock.now_ns() - decision.sample_time_ns) / 1e6
         return decision if age_ms <= self.rig.config.correction.max_age_ms else None
+
+    def set_grip(self, trial: ScheduledTrial) -> float | None:
+        """Set the regulator to the grip drawn for `trial` (None where its protocol draws
+        none: the regulator is left as it is)."""
+        if trial.grip is None:
+            return None
+        regulator = self.rig.pressure
+        if regulator is None:  # build_schedule refuses a drawn grip on such a rig
+            raise ConfigError(f"trial {trial.index} has a drawn grip and the rig no regulator")
+        regulator.set_fraction(trial.grip)
+        self.session.journal.append("grip", trial=trial.index, fraction=trial.grip)
+        return trial.grip
 
     def raise_grip(self, fraction: float) -> bool:
         """Set the pressure regulator, where the rig has one (False where not)."""

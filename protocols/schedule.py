@@ -28,6 +28,9 @@ class ScheduledTrial:
     return_trajectory: Trajectory = field(repr=False)
     specimen: dict | None = None
     mount: Mount | None = None  # drawn for this trial (a `mixed` protocol); else None
+    # the pressure regulator's setting drawn for this trial, fraction of the working
+    # pressure (a protocol with a `light_grip_share`); else None: the regulator untouched
+    grip: float | None = None
 
     def as_record(self) -> PlannedTrial:
         t = self.pull_trajectory
@@ -41,6 +44,7 @@ class ScheduledTrial:
             planner=t.planner,
             specimen=self.specimen,
             mount=self.mount,
+            grip_fraction=self.grip,
         )
 
 
@@ -66,6 +70,25 @@ def draw_mounts(seed: int, n: int, magnet_fraction: float) -> list[Mount]:
     return [order[i] for i in rng.permutation(n)]
 
 
+def draw_grips(seed: int, n: int, light_share: float, light_fraction: float) -> list[float]:
+    """Each trial's regulator setting for a protocol that draws its grip: round(n ×
+    `light_share`) trials at `light_fraction` of the working pressure, the rest at 1.0, in
+    an order drawn from the session seed (a stream of its own, like the mounts')."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(4)[3])
+    light = int(round(n * light_share))
+    order = [light_fraction] * light + [1.0] * (n - light)
+    return [order[i] for i in rng.permutation(n)]
+
+
+def _check_regulator(config: RigConfig, spec: TrialSpec) -> None:
+    if config.outputs.pressure is None:
+        raise ConfigError(
+            f"the {spec.name} protocol closes the gripper at {spec.light_grip_fraction:g} of "
+            "the working pressure in some trials, through the pressure regulator, and this "
+            "rig file has none: add an [outputs.pressure] table (docs/protocols.md)"
+        )
+
+
 def build_schedule(
     config: RigConfig,
     protocol: str,
@@ -88,6 +111,10 @@ def build_schedule(
                 '[sim] mount = "protocol" (the default)'
             )
         mounts = list(draw_mounts(seed, n, spec.magnet_fraction))
+    grips: list[float | None] = [None] * n
+    if spec is not None and spec.draws_grip:
+        _check_regulator(config, spec)
+        grips = list(draw_grips(seed, n, spec.light_grip_share, spec.light_grip_fraction))
     pull_rng, _ = seed_streams(seed)
     pulls = draw_pulls(pull_rng, config.pull.to_ranges(), n)
     home = config.motion.home.to_pose()
@@ -102,5 +129,5 @@ def build_schedule(
         check(out)
         check(back)
         specimen = specimens[i - 1] if specimens else None
-        trials.append(ScheduledTrial(i, pull, out, back, specimen, mounts[i - 1]))
+        trials.append(ScheduledTrial(i, pull, out, back, specimen, mounts[i - 1], grips[i - 1]))
     return Schedule(protocol, seed, trials)

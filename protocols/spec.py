@@ -37,6 +37,11 @@ class TrialSpec:
             world); `mixed`: each trial's mount is drawn (`magnet_fraction` of them on the
             magnet, the rest on the fixed point) and the operator is told it.
         magnet_fraction: the share of a `mixed` protocol's trials on the magnet.
+        light_grip_share: the share of the trials (drawn per trial from the session seed,
+            recorded in the schedule) whose gripper closes at `light_grip_fraction` of the
+            working pressure instead of at it; needs the rig's pressure regulator
+            (`[outputs.pressure]`). 0: every trial at the working pressure.
+        light_grip_fraction: the regulator's setting in those trials.
         operator_steps: what a person does at the real rig each trial; a protocol that
             lists any refuses to run headless on the real rig.
     """
@@ -47,6 +52,19 @@ class TrialSpec:
     mount: MountPlan = "fixed_point"
     operator_steps: tuple[str, ...] = ("seat the tomato",)
     magnet_fraction: float = 0.5
+    light_grip_share: float = 0.0
+    light_grip_fraction: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.light_grip_share <= 1.0:
+            raise ValueError(f"{self.name}: light_grip_share is a share, 0 to 1")
+        if self.light_grip_share and not 0.0 < self.light_grip_fraction < 1.0:
+            raise ValueError(f"{self.name}: a light grip is a fraction of the working pressure")
+
+    @property
+    def draws_grip(self) -> bool:
+        """Whether each trial's grip (working or light pressure) is drawn and recorded."""
+        return self.light_grip_share > 0
 
     @property
     def release_allowed(self) -> bool:

@@ -1,7 +1,7 @@
 """The suite's own protocols, registered through the `rig.protocols` entry points like any lab's."""
 
 from protocols.builtin.assist import PICK_ASSIST, assist_trial
-from protocols.builtin.plant import PLANT, plant_trial
+from protocols.builtin.plant import PLANT, PLANT_MIXED, plant_trial
 from protocols.builtin.pulls import MIXED, PICK, SLIP, pull_trial
 
 __all__ = [
@@ -9,6 +9,7 @@ __all__ = [
     "PICK",
     "PICK_ASSIST",
     "PLANT",
+    "PLANT_MIXED",
     "SLIP",
     "assist_trial",
     "plant_trial",

@@ -8,6 +8,12 @@ at its abscission joint, or the fruit slips out). On the simulated rig it runs o
 plant world (`[sim] mount = "plant"`), whose simulated operator seats the gripper at
 the fruit. `rig dataset build --plant SESSION…` takes these sessions for the Plant Data
 column.
+
+`plant-mixed` is the same trial with half the trials, drawn from the session seed and
+recorded in the schedule, closing the gripper at a light grip (the pressure regulator at
+`LIGHT_GRIP` of the working pressure) so that the fruit slips out before its pedicel
+breaks: a plant session then holds failed grasps beside picks, as the paper's 15/15 plant
+set did (it says the trials "were equally divided", not how). Needs `[outputs.pressure]`.
 """
 
 from protocols.context import TrialContext
@@ -31,4 +37,22 @@ PLANT = TrialSpec(
     plan=plant_trial,
     mount="plant",
     operator_steps=("bring the gripper to a fruit on the plant (free-drive) and confirm",),
+)
+
+# the regulator's setting in a light-grip trial, fraction of the working pressure. At the
+# working pressure the grip holds 1.7–7.6 N against a pedicel that breaks at 0.9–2.5 N
+# (less pulled at an angle), so nearly every trial picks. Only the pressure beyond what
+# bends the fingers to the fruit (0.3–0.76 of the working one, by its size) presses on
+# it, so at half of it the grip holds under a third, or nothing on a small fruit.
+# Chosen on pilot plant sessions (seeds 8200, 8300): 27 of 30 light trials failed.
+LIGHT_GRIP = 0.5
+
+PLANT_MIXED = TrialSpec(
+    name="plant-mixed",
+    summary="a fruit on a plant, half the trials at a light grip: picks and failed grasps",
+    plan=plant_trial,
+    mount="plant",
+    operator_steps=PLANT.operator_steps,
+    light_grip_share=0.5,
+    light_grip_fraction=LIGHT_GRIP,
 )

@@ -6,7 +6,9 @@ from pathlib import Path
 import pytest
 
 from acquisition.reader import open_trial
-from protocols import RunFault, start_session
+from protocols import RunFault, plan_session, start_session
+from protocols.builtin.plant import LIGHT_GRIP
+from rig.errors import ConfigError
 from rig.sim.wire.fake_xarm import FakeXArm
 from tests.rig.test_xarm import HOME, _hosts, make_arm
 from trajectories import Pose
@@ -68,3 +70,28 @@ def test_free_drive_is_the_xarms_manual_mode_and_a_hand_moved_pose_is_read_back(
                 fake.guide((310.0, 0.0, 240.0, 180.0, 0.0, 0.0))  # not in manual mode now
         finally:
             arm.close()
+
+
+def test_plant_mixed_closes_half_its_trials_at_a_light_grip_and_those_lose_the_fruit(tmp_path):
+    run = start_session("plant-mixed", 6, seed=8200, out=tmp_path)
+    results = run.run()
+    planned = run.session.record.schedule
+    grips = [t.grip_fraction for t in planned]
+    assert sorted(grips) == [LIGHT_GRIP] * 3 + [1.0] * 3  # half, drawn per trial
+    assert [t.grip for t in plan_session("plant-mixed", 6, seed=8200).trials] == grips
+    journal = [e for e in run.session.journal.entries() if e["kind"] == "grip"]
+    assert [(e["trial"], e["fraction"]) for e in journal] == list(enumerate(grips, start=1))
+    for r, grip in zip(results, grips, strict=True):
+        trial = open_trial(Path(run.session.path) / r.file)
+        closed = [m.data for m in trial.messages("/events") if m.data["kind"] == "gripper_closed"]
+        assert closed[0]["detail"]["grip_fraction"] == grip
+        grip_n = max(m.data["normal_force_n"] for m in trial.messages("/sim/truth"))
+        # at the working pressure the grip beats the pedicel; at half of it, it did not
+        assert r.result == ("successful_pick" if grip == 1.0 else "failed_grasp"), (grip, grip_n)
+
+
+def test_plant_mixed_refuses_a_rig_without_a_pressure_regulator(tmp_path):
+    rig = Path(__file__).parents[2] / "rig" / "rigs" / "sim-mixed.toml"
+    with pytest.raises(ConfigError, match=r"add an \[outputs.pressure\] table"):
+        start_session("plant-mixed", 2, seed=1, rig=rig, out=tmp_path)
+    assert not list(tmp_path.iterdir())  # refused before a session folder was made
