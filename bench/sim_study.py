@@ -12,8 +12,9 @@ beside the paper's.
   simulated rig (each session holds fixed-point and magnet trials, drawn from its seed
   and recorded in its schedule; the simulated operator releases in the magnet trials),
   one validation and one test session;
-- plant: `--plant-trials` trials of `rig/rigs/sim-plant.toml` (fruit on its plant; the
-  `slip` protocol, since nobody releases anything);
+- plant: `--plant-trials` trials of the `plant-mixed` protocol on
+  `rig/rigs/sim-plant.toml` (fruit on its plant; half the trials at a light grip, so
+  that the set holds failed grasps beside picks, as the paper's 15/15 did);
 - labeller: one more `mixed` session per `--label-seeds` seed, scored against `/sim/truth`.
 
 Each step skips what is already there, so a run that stopped goes on where it was:
@@ -108,7 +109,7 @@ def record(out: Path, args, log: Path) -> dict[str, list[Path]]:
         plan.append(("train", None, "mixed", args.trials, args.seed + 1 + i))
     plan.append(("val", None, "mixed", args.trials, args.seed + 100))
     plan.append(("test", None, "mixed", args.trials, args.seed + 200))
-    plan.append(("plant", PLANT, "slip", args.plant_trials, args.seed + 300))
+    plan.append(("plant", PLANT, "plant-mixed", args.plant_trials, args.seed + 300))
     for seed in args.label_seeds:
         plan.append(("labeller", None, "mixed", args.label_trials, seed))
 
