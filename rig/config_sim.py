@@ -174,14 +174,16 @@ class FingerConfig(Section):
     natural_hz: Range = (14.0, 24.0)  # estimate: soft finger with its silicone
     damping_ratio: Range = (0.06, 0.15)
     imu_radius_mm: float = Field(25.0, gt=0, description="IMU from the finger's hinge")
-    # the fingers close until they touch the fruit, or each other: a bending actuator's
-    # free angle grows in proportion to its pressure, to `empty_close_rad` at the
-    # working pressure (where the fingertips meet); a fruit stops them at the angle
-    # its diameter leaves, and only the pressure beyond what bent them that far
-    # presses them on it (contact.py)
+    # the fingers close until they touch the fruit, or each other
     open_gap_mm: float = Field(45.0, gt=0)
     finger_length_mm: float = Field(55.0, gt=0)
     empty_close_rad: float = Field(0.3, gt=0)
+    # a bending actuator's free angle grows in proportion to its pressure: this much at
+    # the working pressure with nothing in its way. The fingertips meet at 0.42 rad
+    # (asin of half the gap over the length) and the fingers press together there, so
+    # it is more (estimate). A fruit stops them at the angle its diameter leaves, and
+    # only the pressure beyond what bent them that far presses them on it (contact.py)
+    free_bend_rad: float = Field(0.6, gt=0)
     # with nothing between them the fingers swing shut at about this rate (the valve's
     # flow limits it) and knock together (estimate)
     empty_close_rate_rad_s: float = Field(8.0, gt=0)

@@ -11,8 +11,8 @@ column.
 
 `plant-mixed` is the same trial with half the trials, drawn from the session seed and
 recorded in the schedule, closing the gripper at a light grip (the pressure regulator at
-`LIGHT_GRIP` of the working pressure) so that the fruit slips out before its pedicel
-breaks: a plant session then holds failed grasps beside picks, as the paper's 15/15 plant
+`LIGHT_GRIP` of the working pressure) so that the fruit mostly slips out before its
+pedicel breaks: a plant session then holds failed grasps beside picks, as the paper's 15/15 plant
 set did (it says the trials "were equally divided", not how). Needs `[outputs.pressure]`.
 """
 
@@ -42,10 +42,10 @@ PLANT = TrialSpec(
 # the regulator's setting in a light-grip trial, fraction of the working pressure. At the
 # working pressure the grip holds 1.7–7.6 N against a pedicel that breaks at 0.9–2.5 N
 # (less pulled at an angle), so nearly every trial picks. Only the pressure beyond what
-# bends the fingers to the fruit (0.3–0.76 of the working one, by its size) presses on
-# it, so at half of it the grip holds under a third, or nothing on a small fruit.
-# Chosen on pilot plant sessions (seeds 8200, 8300): 27 of 30 light trials failed.
-LIGHT_GRIP = 0.5
+# bends the fingers to the fruit (0.15–0.38 of the working one, by its size) presses on
+# it, so at 0.4 the grip holds 3–29 % of that, and still reaches the smallest fruit.
+# Chosen on pilot plant sessions (seeds 8200, 8300): 22 of 30 light trials failed.
+LIGHT_GRIP = 0.4
 
 PLANT_MIXED = TrialSpec(
     name="plant-mixed",

@@ -86,7 +86,7 @@ def test_plant_mixed_closes_half_its_trials_at_a_light_grip_and_those_lose_the_f
         closed = [m.data for m in trial.messages("/events") if m.data["kind"] == "gripper_closed"]
         assert closed[0]["detail"]["grip_fraction"] == grip
         grip_n = max(m.data["normal_force_n"] for m in trial.messages("/sim/truth"))
-        # at the working pressure the grip beats the pedicel; at half of it, it did not
+        # at the working pressure the grip beats the pedicel; at the light grip, it did not
         assert r.result == ("successful_pick" if grip == 1.0 else "failed_grasp"), (grip, grip_n)
 
 

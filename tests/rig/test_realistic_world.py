@@ -163,14 +163,14 @@ def test_a_grip_below_what_bends_the_fingers_to_the_fruit_never_holds_it():
     world = SimWorld(config, 1)
     world.seat_on(small, "plant", 1)
     touch = world.grasp.touch_pressure
-    assert 0.6 < touch < 0.75  # (45 − 22) / (2 × 55) rad of a 0.3 rad free bend
+    assert 0.33 < touch < 0.36  # (45 − 22) / (2 × 55) rad of a 0.6 rad free bend
     world.pressure_setting = touch - 0.05
     world.valve_on = True
     _run(world, 1.5)  # the pressure, and the fingers behind it, settle
     assert world.grasp.normal_n == 0.0 and world.grasp.state == "no_slip"
     # the fingers stop short of it, closed no further than that pressure bends them
-    bent = 0.3 * world.hand.pressure
-    assert bent < 0.3 * touch and max(world.hand.phi) == pytest.approx(bent, rel=0.01)
+    bent = 0.6 * world.hand.pressure
+    assert bent < 0.6 * touch and max(world.hand.phi) == pytest.approx(bent, rel=0.01)
     world.start_motion(_pull(world))
     trace = _run(world, 0.5, lambda w: (w.grasp.state, w.grasp.tension_n))
     # the arm moves off without it at once; it drops onto its pedicel, which is not
@@ -180,20 +180,20 @@ def test_a_grip_below_what_bends_the_fingers_to_the_fruit_never_holds_it():
     assert max(t for _, t in trace) < 0.5 * small.abscission_force_n
 
 
-def test_at_half_the_working_pressure_the_grip_presses_less_than_half_as_hard():
+def test_at_a_light_setting_only_the_pressure_beyond_the_touch_presses_on_the_fruit():
     config = _config()
     tomato = _tomato(config, diameter_mm=30.0)
     full = _grasped(config, tomato)
     light = SimWorld(config, 1)
     light.seat_on(tomato, "fixed", 1)
-    light.pressure_setting = 0.5
+    light.pressure_setting = 0.4
     light.valve_on = True
     _run(light, 0.6)
-    touch = full.grasp.touch_pressure  # the fingers reach a 30 mm fruit at 0.45
+    touch = full.grasp.touch_pressure  # the fingers reach a 30 mm fruit at 0.23
     # only the pressure beyond the touch presses on the fruit
     expected = (light.hand.pressure - touch) / (full.hand.pressure - touch)
     assert light.grasp.normal_n / full.grasp.normal_n == pytest.approx(expected, rel=0.05)
-    assert light.grasp.normal_n < 0.2 * full.grasp.normal_n
+    assert light.grasp.normal_n < 0.25 * full.grasp.normal_n  # not the 0.4 of it
 
 
 def test_a_fruit_that_leaves_the_fingers_falls_away_over_tens_of_milliseconds():
@@ -330,7 +330,7 @@ def test_a_fruit_that_slid_out_of_the_pads_before_the_load_cell_fell_is_a_failed
 
 
 def test_a_release_pressed_as_the_fruit_slides_out_is_a_failed_grasp(tmp_path):
-    """Seed 106's second trial, on the magnet: the operator presses release 2.5 ms before
+    """Seed 138's third trial, on the magnet: the operator presses release 2.2 ms before
     the sliding fruit leaves the fingers, so the load cell falls at the release whichever
     happened. The IR goes on falling as the fruit moves away, which a held fruit's does
     not; the labeller once called such a trial (then seed 134's first) a successful pick."""
@@ -338,15 +338,15 @@ def test_a_release_pressed_as_the_fruit_slides_out_is_a_failed_grasp(tmp_path):
     from datasets.score import truth_events
     from datasets.trialdata import read_trial
 
-    prepared = start_session("pick", 4, seed=106, out=tmp_path)  # 4: the specimens n draws
+    prepared = start_session("pick", 4, seed=138, out=tmp_path)  # 4: the specimens n draws
     prepared.run()
-    trial = read_trial(prepared.session.path / "trial-0002.mcap", truth=True)
+    trial = read_trial(prepared.session.path / "trial-0003.mcap", truth=True)
     (released,) = trial.event_times("release_fired")
     left = truth_events(trial)["failure_ns"]
     assert left is not None and abs(released - left) < 20_000_000  # the case, still
-    second = label_session(prepared.session.path, score=True)[1].score
-    assert second.true_outcome == "failed_grasp" and second.outcome == "failed_grasp"
-    assert second.agreement >= 0.95
+    third = label_session(prepared.session.path, score=True)[2].score
+    assert third.true_outcome == "failed_grasp" and third.outcome == "failed_grasp"
+    assert third.agreement >= 0.95
 
 
 def test_a_slow_slide_under_a_steady_load_is_labelled_slip_throughout(tmp_path):

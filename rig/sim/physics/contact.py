@@ -49,7 +49,7 @@ class FruitInGrasp:
         # fruit: below it they do not touch it; above it the rest presses them on it
         f = cfg.fingers
         blocked = max(0.0, (f.open_gap_mm - tomato.diameter_mm) / (2 * f.finger_length_mm))
-        self.touch_pressure = min(blocked / f.empty_close_rad, 0.95)
+        self.touch_pressure = min(blocked / f.free_bend_rad, 0.95)
         # the fruit's place along the fingers, from the nominal seat (+ towards the tips)
         self.seat_mm = tomato.seat_offset_mm
         self.x = 0.0  # fruit centre from its seat (mm): pad shear + interface slide + settle

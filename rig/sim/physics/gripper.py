@@ -54,6 +54,7 @@ class Gripper:
         self.shock_decay = f.valve_shock_decay_s
         self.open_gap, self.length = f.open_gap_mm, f.finger_length_mm
         self.empty_close = f.empty_close_rad
+        self.free_bend = f.free_bend_rad
         self.close_rate = f.empty_close_rate_rad_s
         self.theta = [0.0, 0.0]  # bending about the hinge (rad)
         self.theta_rate = [0.0, 0.0]
@@ -108,7 +109,7 @@ class Gripper:
         if fruit_between is not None:
             # the free bend grows with the pressure until the fruit stops it
             blocked = max(0.0, (self.open_gap - fruit_between) / (2 * self.length))
-            goal = min(min(p, 1.0) * self.empty_close, blocked)
+            goal = min(min(p, 1.0) * self.free_bend, blocked)
             k = min(1.0, dt / self.tau_p)
             for i in (0, 1):
                 rate = (goal - phi[i]) * k / dt
