@@ -79,6 +79,11 @@ def test_plant_mixed_closes_half_its_trials_at_a_light_grip_and_those_lose_the_f
     grips = [t.grip_fraction for t in planned]
     assert sorted(grips) == [LIGHT_GRIP] * 3 + [1.0] * 3  # half, drawn per trial
     assert [t.grip for t in plan_session("plant-mixed", 6, seed=8200).trials] == grips
+    # the grips come from a stream of their own: the pulls and fruit are a plant session's
+    plain = plan_session("plant", 6, seed=8200).trials
+    assert [(t.pull, t.specimen, t.grip) for t in plain] == [
+        (t.pull, t.specimen, None) for t in plan_session("plant-mixed", 6, seed=8200).trials
+    ]
     journal = [e for e in run.session.journal.entries() if e["kind"] == "grip"]
     assert [(e["trial"], e["fraction"]) for e in journal] == list(enumerate(grips, start=1))
     for r, grip in zip(results, grips, strict=True):
