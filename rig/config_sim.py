@@ -179,10 +179,12 @@ class FingerConfig(Section):
     finger_length_mm: float = Field(55.0, gt=0)
     empty_close_rad: float = Field(0.3, gt=0)
     # a bending actuator's free angle grows in proportion to its pressure: this much at
-    # the working pressure with nothing in its way. The fingertips meet at 0.42 rad
-    # (asin of half the gap over the length) and the fingers press together there, so
-    # it is more (estimate). A fruit stops them at the angle its diameter leaves, and
-    # only the pressure beyond what bent them that far presses them on it (contact.py)
+    # the working pressure with nothing in its way. It is more than where the empty
+    # fingers meet (`empty_close_rad`; asin(22.5 / 55) = 0.42 rad by their geometry),
+    # since they press together there at the working pressure (estimate). Below that
+    # the empty fingers stop short of each other; a fruit stops them at the angle its
+    # diameter leaves, and only the pressure beyond what bent them that far presses them
+    # on it (contact.py)
     free_bend_rad: float = Field(0.6, gt=0)
     # with nothing between them the fingers swing shut at about this rate (the valve's
     # flow limits it) and knock together (estimate)

@@ -116,15 +116,17 @@ class Gripper:
                 phi_rate[i] = rate
                 phi[i] += rate * dt
         else:
-            # nothing between them: they swing shut at the flow-limited rate and knock
-            goal = min(p, 1.0) * self.empty_close
+            # nothing between them: they swing shut at the flow-limited rate as far as
+            # the pressure bends them, and knock where they meet
+            goal = min(min(p, 1.0) * self.free_bend, self.empty_close)
+            meet = goal == self.empty_close
             for i in (0, 1):
                 step = max(-self.close_rate * dt, min(self.close_rate * dt, goal - phi[i]))
                 was = phi_rate[i]
                 phi_rate[i] = step / dt
                 phi[i] += step
                 arrived = abs(goal - phi[i]) < 1e-9
-                if i == 0 and arrived and was > 0.5 * self.close_rate:
+                if i == 0 and arrived and meet and was > 0.5 * self.close_rate:
                     self.shocks.append((self.t_s, 0.8 * was))  # the fingertips meet
         # the rest is mechanics below 50 Hz that only the sensors feel: it is integrated
         # at 500 Hz (every other step, over both), which resolves it and halves its cost
