@@ -13,8 +13,8 @@ beside the paper's.
   and recorded in its schedule; the simulated operator releases in the magnet trials),
   one validation and one test session;
 - plant: `--plant-trials` trials of the `plant-mixed` protocol on
-  `rig/rigs/sim-plant.toml` (fruit on its plant; half the trials at a light grip, so
-  that the set holds failed grasps beside picks, as the paper's 15/15 did);
+  `rig/rigs/sim-plant.toml` (fruit on its plant; two thirds of the trials at a light
+  grip, so that about half the set are failed grasps, as in the paper's 15/15);
 - labeller: one more `mixed` session per `--label-seeds` seed, scored against `/sim/truth`.
 
 Each step skips what is already there, so a run that stopped goes on where it was:

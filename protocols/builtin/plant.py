@@ -9,11 +9,12 @@ plant world (`[sim] mount = "plant"`), whose simulated operator seats the grippe
 the fruit. `rig dataset build --plant SESSION…` takes these sessions for the Plant Data
 column.
 
-`plant-mixed` is the same trial with half the trials, drawn from the session seed and
-recorded in the schedule, closing the gripper at a light grip (the pressure regulator at
-`LIGHT_GRIP` of the working pressure) so that the fruit mostly slips out before its
-pedicel breaks: a plant session then holds failed grasps beside picks, as the paper's 15/15 plant
-set did (it says the trials "were equally divided", not how). Needs `[outputs.pressure]`.
+`plant-mixed` is the same trial with two thirds of the trials, drawn from the session
+seed and recorded in the schedule, closing the gripper at a light grip (the pressure
+regulator at `LIGHT_GRIP` of the working pressure) so that the fruit mostly slips out
+before its pedicel breaks: a plant session then holds about as many failed grasps as
+picks, as the paper's 15/15 plant set did (it says the trials "were equally divided",
+not how). Needs `[outputs.pressure]`.
 """
 
 from protocols.context import TrialContext
@@ -44,15 +45,19 @@ PLANT = TrialSpec(
 # (less pulled at an angle), so nearly every trial picks. Only the pressure beyond what
 # bends the fingers to the fruit (0.15–0.38 of the working one, by its size) presses on
 # it, so at 0.4 the grip holds 3–29 % of that, and still reaches the smallest fruit.
-# Chosen on pilot plant sessions (seeds 8200, 8300): 22 of 30 light trials failed.
+# Chosen on pilot plant sessions (seeds 8200, 8300): 22 of 30 light trials failed, and
+# none of 30 at the working pressure.
 LIGHT_GRIP = 0.4
+# the share of light trials: half the outcomes failed grasps at the pilots' rates (0.5 /
+# (22/30) = 0.68)
+LIGHT_SHARE = 2 / 3
 
 PLANT_MIXED = TrialSpec(
     name="plant-mixed",
-    summary="a fruit on a plant, half the trials at a light grip: picks and failed grasps",
+    summary="a fruit on a plant, 2/3 of the trials at a light grip: picks and failed grasps",
     plan=plant_trial,
     mount="plant",
     operator_steps=PLANT.operator_steps,
-    light_grip_share=0.5,
+    light_grip_share=LIGHT_SHARE,
     light_grip_fraction=LIGHT_GRIP,
 )

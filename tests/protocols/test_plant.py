@@ -72,12 +72,12 @@ def test_free_drive_is_the_xarms_manual_mode_and_a_hand_moved_pose_is_read_back(
             arm.close()
 
 
-def test_plant_mixed_closes_half_its_trials_at_a_light_grip_and_those_lose_the_fruit(tmp_path):
+def test_plant_mixed_closes_most_trials_at_a_light_grip_and_those_lose_the_fruit(tmp_path):
     run = start_session("plant-mixed", 6, seed=8200, out=tmp_path)
     results = run.run()
     planned = run.session.record.schedule
     grips = [t.grip_fraction for t in planned]
-    assert sorted(grips) == [LIGHT_GRIP] * 3 + [1.0] * 3  # half, drawn per trial
+    assert sorted(grips) == [LIGHT_GRIP] * 4 + [1.0] * 2  # two thirds, drawn per trial
     assert [t.grip for t in plan_session("plant-mixed", 6, seed=8200).trials] == grips
     # the grips come from a stream of their own: the pulls and fruit are a plant session's
     plain = plan_session("plant", 6, seed=8200).trials
