@@ -20,6 +20,7 @@ leaves the fingers, and then flies free on its string under gravity.
 import math
 
 from rig.config_sim import SimWorldConfig
+from rig.sim.physics.gripper import closing_angle_rad
 from rig.sim.physics.plant import Truss
 from rig.sim.physics.tomato import Tomato
 
@@ -48,7 +49,7 @@ class FruitInGrasp:
         # the pressure (fraction of the working one) that bends the fingers onto this
         # fruit: below it they do not touch it; above it the rest presses them on it
         f = cfg.fingers
-        blocked = max(0.0, (f.open_gap_mm - tomato.diameter_mm) / (2 * f.finger_length_mm))
+        blocked = closing_angle_rad(f.open_gap_mm, f.finger_length_mm, tomato.diameter_mm)
         self.touch_pressure = min(blocked / f.free_bend_rad, 0.95)
         # the fruit's place along the fingers, from the nominal seat (+ towards the tips)
         self.seat_mm = tomato.seat_offset_mm

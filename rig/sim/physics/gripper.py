@@ -17,6 +17,11 @@ import numpy as np
 from rig.config_sim import SimWorldConfig
 
 
+def closing_angle_rad(open_gap_mm: float, finger_length_mm: float, diameter_mm: float) -> float:
+    """How far each finger closes before a fruit `diameter_mm` across stops it (rad)."""
+    return max(0.0, (open_gap_mm - diameter_mm) / (2 * finger_length_mm))
+
+
 class Gripper:
     """Pressure, two fingers and the body's vibration, advanced at 1 kHz."""
 
@@ -108,7 +113,7 @@ class Gripper:
         phi, phi_rate = self.phi, self.phi_rate
         if fruit_between is not None:
             # the free bend grows with the pressure until the fruit stops it
-            blocked = max(0.0, (self.open_gap - fruit_between) / (2 * self.length))
+            blocked = closing_angle_rad(self.open_gap, self.length, fruit_between)
             goal = min(min(p, 1.0) * self.free_bend, blocked)
             k = min(1.0, dt / self.tau_p)
             for i in (0, 1):
