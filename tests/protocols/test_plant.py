@@ -100,3 +100,14 @@ def test_plant_mixed_refuses_a_rig_without_a_pressure_regulator(tmp_path):
     with pytest.raises(ConfigError, match=r"add an \[outputs.pressure\] table"):
         start_session("plant-mixed", 2, seed=1, rig=rig, out=tmp_path)
     assert not list(tmp_path.iterdir())  # refused before a session folder was made
+
+
+def test_a_protocol_with_a_light_grip_outside_what_a_regulator_means_is_refused():
+    from protocols.builtin.plant import plant_trial
+    from protocols.spec import TrialSpec
+
+    with pytest.raises(ValueError, match="light_grip_share is a share"):
+        TrialSpec("odd", "", plant_trial, light_grip_share=1.5, light_grip_fraction=0.4)
+    with pytest.raises(ValueError, match="a light grip is a fraction"):
+        TrialSpec("odd", "", plant_trial, light_grip_share=0.5, light_grip_fraction=1.2)
+    assert not TrialSpec("plain", "", plant_trial).draws_grip
