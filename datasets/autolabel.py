@@ -26,8 +26,14 @@ every threshold is a field of `AutoLabelConfig` (CLI flags or a TOML/JSON file):
    over `ring_samples` (15) samples, and the failure is the first raw sample below
    empty within that median's half-window. A drop that follows a release within
    `release_window_s` is the separation, not a failure. Where the load cell never
-   carried, a fallback: IR below `ir_empty_fraction` (0.1) of its level before the pull
-   and tactile below `tactile_empty_counts` (20) for `empty_hold_s`. With no
+   carried (the fingers never reached the fruit, and the arm moved off without it), a
+   fallback: the IR's reading above `ir_floor_counts` below `ir_empty_fraction` (0.5)
+   of what it was before the pull, and tactile below `tactile_empty_counts` (20), for
+   `empty_hold_s`: the fruit has left the IR's view and presses on nothing. Above the
+   floor, because the IR never reads zero without a fruit (below); half, because in
+   daylight that floor is up to half a fruit's reading. The failure is where the IR
+   began to fall: the sample after the last one within `onset_margin_counts` of its
+   level before the pull. With no
    `release_fired` at all (a plant: the pedicel breaks, nobody releases) a drop after
    which the tactile FSR (or, if it read nothing at the start, the IR) keeps
    `held_fraction` (0.6) of its level in the `held_window_s` (0.2 s) before the pull is
@@ -76,8 +82,10 @@ from datasets.trialdata import TrialData
 
 # v3: a plant separation judged against the level before the pull; v4: a release as the
 # fruit slid out is a failure; v5: the IR's slip rate allows for the pads' shear under a
-# rising load
-METHOD = "force-events-ir-v5"
+# rising load; v6: a fruit the fingers never held is a failure once the IR's reading
+# above its floor has halved (v5 waited for a tenth of the whole reading, below the
+# ambient light's floor, and called such a trial no slip throughout)
+METHOD = "force-events-ir-v6"
 
 
 @dataclass(frozen=True)
@@ -94,7 +102,7 @@ class AutoLabelConfig:
     held_window_s: float = 0.2
     gone_ir_fraction: float = 0.8
     before_drop_samples: int = 8
-    ir_empty_fraction: float = 0.1
+    ir_empty_fraction: float = 0.5
     tactile_empty_counts: float = 20.0
     slope_samples: int = 15
     ir_slip_rate: float = 0.2
@@ -286,11 +294,16 @@ def _failure(t, force, span_start, span_end, ir, tactile, cfg) -> int | None:
         return None
     before = ir[max(0, i_start - hold_n) : i_start + 1]
     ir_level = float(np.median(before)) if len(before) else float(ir[0])
-    gone = (ir[i_start:i_end] < cfg.ir_empty_fraction * ir_level) & (
+    floor = cfg.ir_floor_counts
+    gone = (ir[i_start:i_end] - floor < cfg.ir_empty_fraction * (ir_level - floor)) & (
         tactile[i_start:i_end] < cfg.tactile_empty_counts
     )
     i = _first_run(gone, hold_n)
-    return None if i is None else int(t[i_start + i])
+    if i is None:
+        return None
+    # the fruit left when the IR began to fall from its level, not once it had halved
+    still = np.flatnonzero(ir[i_start : i_start + i] >= ir_level - cfg.onset_margin_counts)
+    return int(t[i_start + (int(still[-1]) + 1 if len(still) else i)])
 
 
 def _running_median(x: np.ndarray, n: int) -> np.ndarray:

@@ -24,7 +24,7 @@ THRESHOLD_HELP = {
     "held_window_s": "separation without a release: window either side, s",
     "gone_ir_fraction": "release as the fruit left: IR after the drop below this of before",
     "before_drop_samples": "release as the fruit left: IR's level before, samples",
-    "ir_empty_fraction": "failure fallback: IR below this of its level",
+    "ir_empty_fraction": "failure fallback: IR above its floor below this of its level",
     "tactile_empty_counts": "failure fallback: tactile below this, counts",
     "slope_samples": "slip: samples in the centred slope window",
     "ir_slip_rate": "slip: IR falling faster than this for its level (at a steady load), /s",

@@ -368,3 +368,29 @@ def test_a_slow_slide_under_a_steady_load_is_labelled_slip_throughout(tmp_path):
     covered = sum(max(0, min(b, slip_end) - max(a, slip_start)) for a, b in labels.slips)
     assert covered >= 0.9 * (slip_end - slip_start)
     assert score_trial(trial, labels).agreement >= 0.99
+
+
+def test_a_trial_whose_fingers_never_reached_the_fruit_is_a_failed_grasp(tmp_path, monkeypatch):
+    """The regulator at 0.1 of the working pressure, below the touch of any fruit: the arm
+    moves off without it, the load cell never carries and the IR falls only to its
+    ambient floor (about 26 counts from 171). The labeller (v5) waited for a tenth of the
+    whole reading and called every such trial no slip throughout."""
+    from datasets.labelling import label_session
+    from protocols import sessions
+    from protocols.builtin.pulls import MIXED
+    from protocols.registry import RegisteredProtocol
+
+    spec = dataclasses.replace(
+        MIXED, name="mixed-light", light_grip_share=1.0, light_grip_fraction=0.1
+    )
+    monkeypatch.setattr(
+        sessions, "get_protocol", lambda name: RegisteredProtocol(spec, "tests", "0", "tests")
+    )
+    prepared = start_session("mixed-light", 2, seed=4242, out=tmp_path)
+    results = prepared.run()
+    assert [r.result for r in results] == ["failed_grasp", "failed_grasp"]
+    for labelled in label_session(prepared.session.path, score=True):
+        score = labelled.score
+        assert score.true_outcome == "failed_grasp" and score.outcome == "failed_grasp"
+        assert score.failure_error_s is not None and score.failure_error_s <= 0.020
+        assert score.agreement >= 0.99
