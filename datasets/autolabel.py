@@ -17,7 +17,10 @@ every threshold is a field of `AutoLabelConfig` (CLI flags or a TOML/JSON file):
    one that left goes on moving away from the palm. So where the failure below is not
    earlier than the release, and the IR over `held_window_s` from `held_window_s` after
    the drop reads less than `gone_ir_fraction` (0.8) of its level in the
-   `before_drop_samples` (8) samples before it, the drop is the failure.
+   `before_drop_samples` (8) samples before it, the drop is the failure, unless the
+   tactile FSR, where it read more than twice `tactile_empty_counts` in those samples,
+   still reads `held_fraction` (0.6) of that level: a fruit that slid fast just before
+   the release and stayed still presses on it.
 3. **Failure** (the fruit left the fingers): the load cell must first have carried
    `carry_force_n` (0.5 N); the failure is the first later sample below `empty_force_n`
    (0.25 N) that stays below it for `empty_hold_s` (0.2 s) or to the end — the fingers
@@ -84,8 +87,9 @@ from datasets.trialdata import TrialData
 # fruit slid out is a failure; v5: the IR's slip rate allows for the pads' shear under a
 # rising load; v6: a fruit the fingers never held is a failure once the IR's reading
 # above its floor has halved (v5 waited for a tenth of the whole reading, below the
-# ambient light's floor, and called such a trial no slip throughout)
-METHOD = "force-events-ir-v6"
+# ambient light's floor, and called such a trial no slip throughout); v7: a release
+# after a fast slide is not a failure while the tactile FSR still reads the fruit
+METHOD = "force-events-ir-v7"
 
 
 @dataclass(frozen=True)
@@ -177,7 +181,7 @@ def propose(
     failure = _failure(t, force, span_start, span_end, ir, tactile, cfg)
     separation = _separation(trial, force, span_start, span_end, failure, cfg)
     if separation is not None and failure is not None:
-        if _moved_away(t, separation, ir, cfg):
+        if _moved_away(t, separation, ir, tactile, cfg):
             separation = None  # released as the fruit slid out: the drop was the failure
         else:
             failure = None  # the drop after the release was the separation
@@ -232,19 +236,31 @@ def _after_drop(t, drop_ns: int, cfg) -> slice | None:
     return slice(i + n, i + 2 * n) if i + 2 * n <= len(t) else None
 
 
-def _moved_away(t, drop_ns: int, ir, cfg) -> bool:
-    """Whether the IR says the fruit went on moving away from the palm after a drop.
+def _moved_away(t, drop_ns: int, ir, tactile, cfg) -> bool:
+    """Whether the IR says the fruit went on moving away from the palm after a drop,
+    and the tactile FSR does not say that it still presses on the finger.
 
     A fruit the fingers still hold stays about where it was, or the pads relax it back;
     one that left them is gone within tens of milliseconds. In 70 released trials of the
     realistic world (seven 20-trial `mixed` sessions) the picks read 0.91 of the level
-    or more, the two fruits that left as the release came 0.57 and 0.64."""
+    or more, the two fruits that left as the release came 0.57 and 0.64. But a fruit
+    that slid fast in the last tens of milliseconds before the release has its IR level
+    "before" from where it sat before the slide, and stays where the slide left it: the
+    tactile FSR, which a fruit that left takes with it, then still reads `held_fraction`
+    of its level before the drop (a pick of seed 7003, trial 30: IR 165 to 110 counts,
+    tactile 672 to 671)."""
     after = _after_drop(t, drop_ns, cfg)
     i = int(np.searchsorted(t, drop_ns, side="left"))
     if ir is None or after is None or i < 1:
         return False
-    before = float(np.median(ir[max(0, i - cfg.before_drop_samples) : i]))
-    return float(np.median(ir[after])) < cfg.gone_ir_fraction * before
+    before = slice(max(0, i - cfg.before_drop_samples), i)
+    if tactile is not None:
+        pressed = float(np.median(tactile[before]))
+        if pressed > 2 * cfg.tactile_empty_counts and (
+            float(np.median(tactile[after])) >= cfg.held_fraction * pressed
+        ):
+            return False
+    return float(np.median(ir[after])) < cfg.gone_ir_fraction * float(np.median(ir[before]))
 
 
 def _first(times: list[int], default: int) -> int:

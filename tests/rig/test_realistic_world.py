@@ -394,3 +394,34 @@ def test_a_trial_whose_fingers_never_reached_the_fruit_is_a_failed_grasp(tmp_pat
         assert score.true_outcome == "failed_grasp" and score.outcome == "failed_grasp"
         assert score.failure_error_s is not None and score.failure_error_s <= 0.020
         assert score.agreement >= 0.99
+
+
+def test_a_release_just_after_a_fast_slide_that_the_fingers_stopped_is_a_pick(tmp_path):
+    """Seed 7003's trial 30 (the study's training session): the fruit slides fast for
+    the last 40 ms before the operator's release and stays where the slide left it. Its
+    IR falls from 165 to 110 counts, below 0.8 of its level just before the drop, which
+    v6 took for a fruit moving away (a failed grasp); the tactile FSR keeps its 672
+    counts, which a fruit that left the fingers would have taken with it."""
+    from datasets.autolabel import propose
+    from datasets.score import score_trial, truth_events
+    from datasets.trialdata import read_trial
+    from protocols import RunStopped
+    from protocols.updates import TrialFinished
+
+    prepared = start_session("mixed", 50, seed=7003, out=tmp_path)
+
+    def stop_after_trial_30(update):
+        if isinstance(update, TrialFinished) and update.trial == 30:
+            prepared.runner.request_stop("the test has its trial")
+
+    with pytest.raises(RunStopped):
+        prepared.run(observers=(stop_after_trial_30,))
+    trial = read_trial(prepared.session.path / "trial-0030.mcap", truth=True)
+    truth = truth_events(trial)
+    ((release,),) = [trial.event_times("release_fired")]
+    (slip_start, slip_end) = truth["slips"][-1]
+    # the case, still: a pick whose last slip runs into the release
+    assert truth["outcome"] == "successful_pick" and slip_end - release < 20_000_000
+    score = score_trial(trial, propose(trial, "test"))
+    assert score.outcome == "successful_pick"
+    assert score.agreement >= 0.95
