@@ -1,7 +1,7 @@
 """The realistic simulated world: physics with the rig's ambiguity, devices that copy no label.
 
-Most tests drive `SimWorld` and the twins directly for a few simulated seconds; none
-records a session.
+Most tests drive `SimWorld` and the twins directly for a few simulated seconds; the
+labeller's cases record the short sessions that hold them.
 """
 
 import ast
@@ -418,8 +418,8 @@ def test_a_release_just_after_a_fast_slide_that_the_fingers_stopped_is_a_pick(tm
         prepared.run(observers=(stop_after_trial_30,))
     trial = read_trial(prepared.session.path / "trial-0030.mcap", truth=True)
     truth = truth_events(trial)
-    ((release,),) = [trial.event_times("release_fired")]
-    (slip_start, slip_end) = truth["slips"][-1]
+    (release,) = trial.event_times("release_fired")
+    _, slip_end = truth["slips"][-1]
     # the case, still: a pick whose last slip runs into the release
     assert truth["outcome"] == "successful_pick" and slip_end - release < 20_000_000
     score = score_trial(trial, propose(trial, "test"))
