@@ -159,8 +159,10 @@ class ImuConfig(Section):
     accel_cross_axis: float = Field(0.02, ge=0)  # MPU-6050 PS 6.2
     accel_noise_ug_per_rthz: float = Field(400.0, ge=0)  # MPU-6050 PS 6.2
     gyro_offset_dps: float = Field(20.0, ge=0)  # MPU-6050 PS 6.1 initial ZRO tolerance
-    # ZRO over −40…85 °C is ±20 °/s at most; typical parts drift far less (estimate 0.03)
-    gyro_offset_tempco_dps_per_c: float = Field(0.03, ge=0)
+    # ZRO variation over −40…85 °C: ±20 °/s, typical (MPU-6050 PS 6.1), up to about
+    # 0.16 °/s per °C as a straight line over that range: each axis's slope is drawn
+    # from a normal of this standard deviation
+    gyro_offset_tempco_dps_per_c: float = Field(0.1, ge=0)
     gyro_scale_tolerance: float = Field(0.03, ge=0)  # MPU-6050 PS 6.1
     gyro_noise_dps_per_rthz: float = Field(0.005, ge=0)  # MPU-6050 PS 6.1
     dlpf_hz: float = Field(44.0, gt=0)  # MPU-6050 RM CONFIG DLPF_CFG = 3
