@@ -416,8 +416,10 @@ def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
         f"{meta['seconds'] / 60:.0f} min on {os.cpu_count()} cores",
         f"- seeds: lab train {meta['seeds']['train']}, val {meta['seeds']['val']}, test "
         f"{meta['seeds']['test']}, plant {meta['seeds']['plant']}, labeller "
-        f"{meta['seeds']['labeller']}; none of them was used while the world was tuned "
-        "(tuning used seeds 500–502 and other small sessions)",
+        f"{meta['seeds']['labeller']}; the world was tuned on seeds 500–502 and other "
+        "small sessions, and single magnitudes were tried on the training and validation "
+        "sessions (each try is written up in the second half of this page); the test, "
+        "plant and labeller seeds were never used to tune",
         f"- dataset `{out / 'data'}`: {_split_line(val, 'train')} train, "
         f"{_split_line(val, 'val')} val, {_split_line(val, 'test')} test, "
         f"{_split_line(val, 'plant')} plant; split by session",
