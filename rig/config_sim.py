@@ -159,9 +159,9 @@ class ImuConfig(Section):
     accel_cross_axis: float = Field(0.02, ge=0)  # MPU-6050 PS 6.2
     accel_noise_ug_per_rthz: float = Field(400.0, ge=0)  # MPU-6050 PS 6.2
     gyro_offset_dps: float = Field(20.0, ge=0)  # MPU-6050 PS 6.1 initial ZRO tolerance
-    # ZRO variation over −40…85 °C: ±20 °/s, typical (MPU-6050 PS 6.1), up to about
-    # 0.16 °/s per °C as a straight line over that range: each axis's slope is drawn
-    # from a normal of this standard deviation
+    # ZRO variation over −40…85 °C: ±20 °/s, typical (MPU-6050 PS 6.1), so a straight
+    # line's slope of up to 0.16–0.33 °/s per °C (over the whole span, or from 25 °C to
+    # its ends): each axis's slope is drawn from a normal of this standard deviation
     gyro_offset_tempco_dps_per_c: float = Field(0.1, ge=0)
     gyro_scale_tolerance: float = Field(0.03, ge=0)  # MPU-6050 PS 6.1
     gyro_noise_dps_per_rthz: float = Field(0.005, ge=0)  # MPU-6050 PS 6.1
