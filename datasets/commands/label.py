@@ -298,7 +298,10 @@ def _serve(session: Path, args, console: Console) -> int:
         raise KeyboardInterrupt  # SIGTERM stops it as Ctrl-C does
 
     server = serve(session, port=args.port or 0, reviewer=args.reviewer or "")
-    previous = signal.signal(signal.SIGTERM, stop)
+    # Ctrl-C too, as `rig run` does: a process started in the background of a script
+    # inherits SIGINT ignored, and Python then never raises KeyboardInterrupt
+    stops = (signal.SIGINT, signal.SIGTERM)
+    previous = {s: signal.signal(s, stop) for s in stops}
     try:
         with server:
             console.print(f"reviewing {server.app.session_dir} — open this address (Ctrl-C stops):")
@@ -309,7 +312,8 @@ def _serve(session: Path, args, console: Console) -> int:
             except KeyboardInterrupt:
                 console.print("stopped; the reviewed labels are in labels/")
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
     return 0
 
 

@@ -357,6 +357,30 @@ def test_rig_label_serve_prints_its_address_and_stops_on_ctrl_c_or_sigterm(work,
     assert "stopped" in out
 
 
+def test_rig_label_serve_stops_on_ctrl_c_though_started_with_sigint_ignored(work):
+    """A script's background job inherits SIGINT ignored; Ctrl-C must still stop it."""
+    command = [sys.executable, "-m", "rig_suite", "label", "serve", str(work)]
+    proc = subprocess.Popen(
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+    )
+    try:
+        lines = [proc.stdout.readline(), proc.stdout.readline()]
+        assert re.search(r"http://127\.0\.0\.1:\d+/\?token=", lines[1]), lines
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            out, err = proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, err = proc.communicate()
+    assert proc.returncode == 0, err
+    assert "stopped" in out
+
+
 def test_rig_label_serve_stops_at_once_though_a_browser_holds_a_connection_open(work):
     """A browser opens connections ahead of need; one that never sends a request must not
     keep the command running after Ctrl-C for the handler's 30 s timeout."""
