@@ -419,9 +419,10 @@ def test_a_release_just_after_a_fast_slide_that_the_fingers_stopped_is_a_pick(tm
     trial = read_trial(prepared.session.path / "trial-0030.mcap", truth=True)
     truth = truth_events(trial)
     (release,) = trial.event_times("release_fired")
-    _, slip_end = truth["slips"][-1]
-    # the case, still: a pick whose last slip runs into the release
-    assert truth["outcome"] == "successful_pick" and slip_end - release < 20_000_000
+    slip_start, slip_end = truth["slips"][-1]
+    # the case, still: a pick whose last slip runs into the release and stops soon after
+    assert truth["outcome"] == "successful_pick"
+    assert slip_start < release < slip_end < release + 20_000_000
     score = score_trial(trial, propose(trial, "test"))
     assert score.outcome == "successful_pick"
     assert score.agreement >= 0.95
