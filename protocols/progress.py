@@ -1,4 +1,9 @@
-"""The headless view of a run: a rich progress bar, then a summary table."""
+"""The headless view of a run: a rich progress bar, then a summary table.
+
+Piped into a file or a CI log, where the bar cannot redraw, it writes two lines a trial
+instead, one as its pull starts and one as it ends, so a log shows how far a run got
+(and in which trial a hung one stopped) before its summary.
+"""
 
 from collections import Counter
 
@@ -18,6 +23,8 @@ class HeadlessProgress:
     def __init__(self, console: Console, total: int, completed: int = 0) -> None:
         self.console = console
         self.outcomes: Counter[str] = Counter()
+        self.total = total
+        self.writes_lines = not console.is_terminal  # a log: the bar only shows at the end
         self.progress = Progress(
             TextColumn("[bold]trial"),
             MofNCompleteColumn(),
@@ -41,9 +48,18 @@ class HeadlessProgress:
 
     def __call__(self, update: Update) -> None:
         match update:
-            case PhaseChanged(phase=phase):
+            case PhaseChanged(trial=trial, phase=phase):
                 self.progress.update(self.task, phase=phase)
+                if self.writes_lines and phase == "pulling":
+                    line = f"trial {trial}/{self.total}: pulling"
+                    self.progress.console.print(line, markup=False)
             case TrialFinished(result=result):
+                if self.writes_lines:
+                    self.progress.console.print(
+                        f"trial {result.index}/{self.total}: {result.status}, {result.result}, "
+                        f"{result.duration_s:.2f} s",
+                        markup=False,
+                    )
                 self.outcomes[result.result] += 1
                 if result.qa == "fail":
                     self.outcomes["qa fail"] += 1

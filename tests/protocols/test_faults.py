@@ -1,13 +1,12 @@
 """Faults on every exit path: the arm stops, outputs go safe, the journal says why."""
 
 import errno
-import json
 import os
+import select
 import signal
 import subprocess
 import sys
 import time
-from datetime import datetime
 
 import pytest
 
@@ -270,6 +269,7 @@ def test_at_the_console_a_failed_quality_gate_asks_and_a_re_run_is_a_new_file(tm
 
 
 def _run_cli_until_pulling(tmp_path, *extra):
+    """Start `rig run --headless` piped, and return once it writes that trial 1 is pulling."""
     cmd = [sys.executable, "-m", "rig_suite", "run", "--protocol", "slip", "--n", "3"]
     cmd += ["--seed", "1"]
     proc = subprocess.Popen(
@@ -279,28 +279,28 @@ def _run_cli_until_pulling(tmp_path, *extra):
         text=True,
         env={**os.environ, "COLUMNS": "200"},
     )
+    # read the pipe's bytes ourselves: communicate() later reads the same descriptor, and
+    # a text wrapper's buffer would hide from it what this loop had read ahead
+    fd, printed = proc.stdout.fileno(), b""
     deadline = time.monotonic() + 60
-    started = None
-    while time.monotonic() < deadline and started is None:  # bounded: trial 1 starts
-        for journal in tmp_path.glob("*/journal.jsonl"):
-            entries = [json.loads(line) for line in journal.read_text().splitlines() if line]
-            started = next((e for e in entries if e["kind"] == "trial_started"), None)
-        time.sleep(0.02)
-    assert started is not None, "the run never started a trial"
-    # the pull starts 0.6 s into the trial and lasts about ten seconds: signal a second in
-    t0 = datetime.fromisoformat(started["time"]).timestamp()
-    time.sleep(max(0.0, t0 + 1.2 - time.time()))
-    return proc, journal
+    while b"trial 1/3: pulling\n" not in printed:  # bounded: the deadline, or the run ending
+        ready, _, _ = select.select([fd], [], [], max(0.0, deadline - time.monotonic()))
+        chunk = os.read(fd, 4096) if ready else b""
+        assert chunk, f"the run never said it was pulling; it printed {printed.decode()!r}"
+        printed += chunk
+    return proc, printed.decode()
 
 
 @pytest.mark.parametrize(("signum", "reason"), [(signal.SIGINT, "Ctrl-C")])  # SIGTERM: test_stop
 def test_ctrl_c_during_a_pull_stops_the_arm_and_journals_why(tmp_path, signum, reason):
-    proc, journal = _run_cli_until_pulling(tmp_path, "--headless")
+    proc, printed = _run_cli_until_pulling(tmp_path, "--headless")
     proc.send_signal(signum)
     out, err = proc.communicate(timeout=30)
+    out = printed + out
     assert proc.returncode == 130, err
     assert f"stopped: {reason}; the arm is stopped" in out
-    session = open_session(journal.parent)
+    (session_dir,) = tmp_path.iterdir()
+    session = open_session(session_dir)
     assert f"To go on: rig run --resume {session.path}" in out.replace("\n", "")
     aborted, stopped = session.journal.entries()[-2:]
     assert stopped["kind"] == "session_stopped" and stopped["reason"] == reason
