@@ -304,10 +304,14 @@ def _serve(session: Path, args, console: Console) -> int:
     previous = {s: signal.signal(s, stop) for s in stops}
     try:
         with server:
-            console.print(f"reviewing {server.app.session_dir} — open this address (Ctrl-C stops):")
-            first = f"&trial={args.trial[0]}" if args.trial else ""  # the page opens on it
-            console.print(server.url + first, soft_wrap=True, highlight=False)
+            # the address printed is when a user (or a script) may press Ctrl-C: it stops
+            # the server cleanly from there on, even while the line is still being written
             try:
+                console.print(
+                    f"reviewing {server.app.session_dir} — open this address (Ctrl-C stops):"
+                )
+                first = f"&trial={args.trial[0]}" if args.trial else ""  # the page opens on it
+                console.print(server.url + first, soft_wrap=True, highlight=False)
                 server.serve_forever()
             except KeyboardInterrupt:
                 console.print("stopped; the reviewed labels are in labels/")
