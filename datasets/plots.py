@@ -1,10 +1,11 @@
 """One PNG per trial to check its labels at a glance.
 
-Six panels on one time axis (seconds since the trial's start): load-cell force, tension,
-IR, tactile, IMU acceleration magnitude (one line per IMU) and the camera's fruit pixel
-count. The labelled states are shaded behind every panel, labelled events are solid
-lines, `/events` (release, pull start and end) dotted lines; on a simulated trial a
-strip on top shows the truth for comparison.
+Seven panels on one time axis (seconds since the trial's start): load-cell force,
+tension, IR, tactile, IMU acceleration magnitude and z rate (one line per IMU: the
+fingers' z rate is how fast they bend under the pull, which is much of what the IMU
+tells a classifier) and the camera's fruit pixel count. The labelled states are shaded
+behind every panel, labelled events are solid lines, `/events` (release, pull start and
+end) dotted lines; on a simulated trial a strip on top shows the truth for comparison.
 """
 
 from pathlib import Path
@@ -22,12 +23,30 @@ from rig.samples import GRASP_STATES
 
 COLOURS = CLASS_COLOURS  # shared with the analysis figures
 _MARKED_EVENTS = ("pull_started", "release_fired", "pull_finished", "gripper_opened")
+# the valve's and the release's shocks ring at hundreds of °/s for a few tenths of a
+# second; the bending under the pull is a few °/s, against offsets of tens: so each line
+# is drawn less its trial's median, on an axis that shows the bulk of the samples
+GYRO_PANEL = "gyro z − median (°/s)"
+_GYRO_BULK_PERCENT = (2.0, 98.0)
+# the board's IMUs in the order its frames carry them (datasets never imports the board)
+_IMUS = ("IMU 0, left finger", "IMU 1, right finger", "IMU 2, body")
 
 
 def plot_trial(
     trial: TrialData, labels: TrialLabels | None, out: Path, camera: CameraConfig | None = None
 ) -> Path:
     """Write the trial's label plot to `out` (PNG)."""
+    fig = trial_figure(trial, labels, camera)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=80)
+    return out
+
+
+def trial_figure(
+    trial: TrialData, labels: TrialLabels | None, camera: CameraConfig | None = None
+) -> Figure:
+    """The trial's label plot: the truth strip (simulated trials), then one axis a panel."""
     t = trial.board_t
     t0 = labels.trial_start_ns if labels is not None else trial.start_ns
     x = (t - t0) / 1e9
@@ -37,9 +56,10 @@ def plot_trial(
         ("IR (counts)", [(trial.board.get("ir"), "IR")]),
         ("tactile (counts)", [(trial.board.get("tactile"), "tactile")]),
         ("|accel| (m/s²)", _imu_lines(trial)),
+        (GYRO_PANEL, _gyro_z_lines(trial)),
         ("fruit pixels", [(_pixels(trial, camera or CameraConfig()), "pixels")]),
     ]
-    fig = Figure(figsize=(12, 11), layout="constrained")
+    fig = Figure(figsize=(12, 12.5), layout="constrained")
     FigureCanvasAgg(fig)
     has_truth = trial.truth_state is not None
     heights = ([0.25] if has_truth else []) + [1.0] * len(panels)
@@ -57,6 +77,8 @@ def plot_trial(
             if values is not None:
                 ax.plot(x, values, lw=0.8, label=name)
         ax.set_ylabel(title)
+        if title == GYRO_PANEL:
+            _show_the_bulk(ax, [v for v, _ in lines if v is not None])
         if len(lines) > 1:
             ax.legend(loc="upper right", fontsize=7)
         for e in trial.events:
@@ -86,10 +108,7 @@ def plot_trial(
         ncols=4,
         fontsize=8,
     )
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=80)
-    return out
+    return fig
 
 
 def _imu_lines(trial: TrialData):
@@ -97,7 +116,25 @@ def _imu_lines(trial: TrialData):
     if accel is None or accel.ndim != 3:
         return [(None, "accel")]
     mags = np.linalg.norm(accel, axis=2)
-    return [(mags[:, i], f"IMU {i}") for i in range(mags.shape[1])]
+    return [(mags[:, i], name) for i, name in enumerate(_IMUS[: mags.shape[1]])]
+
+
+def _gyro_z_lines(trial: TrialData):
+    gyro = trial.board.get("gyro")
+    if gyro is None or gyro.ndim != 3:
+        return [(None, "gyro")]
+    rates = np.degrees(gyro[:, :, 2])
+    rates = rates - np.median(rates, axis=0)
+    return [(rates[:, i], name) for i, name in enumerate(_IMUS[: rates.shape[1]])]
+
+
+def _show_the_bulk(ax, lines: list[np.ndarray]) -> None:
+    """Limit the axis to the samples' bulk, so short shocks do not flatten the rest."""
+    if not lines:
+        return
+    low, high = np.percentile(np.concatenate(lines), _GYRO_BULK_PERCENT)
+    pad = max(0.5 * (high - low), 0.5)
+    ax.set_ylim(low - pad, high + pad)
 
 
 def _pixels(trial: TrialData, camera: CameraConfig):

@@ -10,6 +10,7 @@ from datasets.commands.label import THRESHOLD_HELP
 from datasets.errors import LabelError
 from datasets.labelling import label_session
 from datasets.labels import TrialLabels, file_sha256, label_path, read_labels
+from datasets.plots import GYRO_PANEL, trial_figure
 from datasets.score import SessionScore
 from datasets.trialdata import read_trial
 from rig_suite.cli import main
@@ -182,6 +183,24 @@ def test_plot_writes_one_png_per_trial(tmp_path, pick, capsys):
     png = tmp_path / "trial-0001.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert str(png) in capsys.readouterr().out
+
+
+def test_the_plot_draws_each_imus_z_rate_less_its_median_where_its_shocks_do_not_set_the_axis(
+    pick,
+):
+    trial = read_trial(next(pick.glob("trial-*.mcap")), truth=True)
+    fig = trial_figure(trial, None)
+    (ax,) = [a for a in fig.axes if a.get_ylabel() == GYRO_PANEL]
+    drawn = {line.get_label(): line.get_ydata() for line in ax.get_lines()}
+    rates = np.degrees(trial.board["gyro"][:, :, 2])
+    offsets_off = rates - np.median(rates, axis=0)
+    for i, name in enumerate(("IMU 0, left finger", "IMU 1, right finger", "IMU 2, body")):
+        np.testing.assert_allclose(drawn[name], offsets_off[:, i], rtol=1e-6)
+    low, high = ax.get_ylim()
+    bulk_low, bulk_high = np.percentile(offsets_off, [2, 98])
+    assert low < bulk_low and bulk_high < high  # the bulk is in view, with a margin
+    assert high - low < (bulk_high - bulk_low) * 2.0 + 1.0  # and not flattened by a shock
+    assert np.abs(offsets_off).max() > max(-low, high)  # which would have set the axis
 
 
 @pytest.mark.parametrize(
