@@ -124,15 +124,20 @@ def _gyro_z_lines(trial: TrialData):
     if gyro is None or gyro.ndim != 3:
         return [(None, "gyro")]
     rates = np.degrees(gyro[:, :, 2])
-    rates = rates - np.median(rates, axis=0)
+    known = np.isfinite(rates)  # a sample without that IMU's reading holds NaN
+    for i in range(rates.shape[1]):
+        if known[:, i].any():
+            rates[:, i] -= np.median(rates[known[:, i], i])
     return [(rates[:, i], name) for i, name in enumerate(_IMUS[: rates.shape[1]])]
 
 
 def _show_the_bulk(ax, lines: list[np.ndarray]) -> None:
     """Limit the axis to the samples' bulk, so short shocks do not flatten the rest."""
-    if not lines:
+    values = np.concatenate(lines) if lines else np.empty(0)
+    values = values[np.isfinite(values)]
+    if not len(values):
         return
-    low, high = np.percentile(np.concatenate(lines), _GYRO_BULK_PERCENT)
+    low, high = np.percentile(values, _GYRO_BULK_PERCENT)
     pad = max(0.5 * (high - low), 0.5)
     ax.set_ylim(low - pad, high + pad)
 

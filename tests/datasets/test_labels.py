@@ -201,6 +201,17 @@ def test_the_plot_draws_each_imus_z_rate_less_its_median_where_its_shocks_do_not
     assert low < bulk_low and bulk_high < high  # the bulk is in view, with a margin
     assert high - low < (bulk_high - bulk_low) * 2.0 + 1.0  # and not flattened by a shock
     assert np.abs(offsets_off).max() > max(-low, high)  # which would have set the axis
+    # a board whose body IMU never answered, and whose fingers' missed some samples
+    trial.board["gyro"][:, 2, :] = np.nan
+    trial.board["gyro"][::7, :2, :] = np.nan
+    fig = trial_figure(trial, None)
+    (ax,) = [a for a in fig.axes if a.get_ylabel() == GYRO_PANEL]
+    drawn = {line.get_label(): line.get_ydata() for line in ax.get_lines()}
+    known = np.isfinite(drawn["IMU 0, left finger"])
+    assert known.sum() == len(known) - len(known[::7])
+    assert not np.isfinite(drawn["IMU 2, body"]).any()
+    assert abs(np.median(drawn["IMU 0, left finger"][known])) < 1e-9
+    assert np.isfinite(ax.get_ylim()).all()
 
 
 @pytest.mark.parametrize(
