@@ -426,3 +426,18 @@ def test_a_release_just_after_a_fast_slide_that_the_fingers_stopped_is_a_pick(tm
     score = score_trial(trial, propose(trial, "test"))
     assert score.outcome == "successful_pick"
     assert score.agreement >= 0.95
+
+
+def test_a_trial_opens_on_unloaded_fsrs_though_the_last_one_ended_holding_the_fruit(tmp_path):
+    """Nothing samples the board between trials; its silicone and FSRs relax all the same.
+    Seed 4242's first trial ends with the fruit in the fingers (678 counts of tactile); the
+    second used to open on that reading and fall from it over 0.1 s, before its own
+    fingers had even closed, with the FSR's hysteresis memory of the last trial's load."""
+    from datasets.trialdata import read_trial
+
+    prepared = start_session("mixed", 2, seed=4242, out=tmp_path)
+    prepared.run()
+    first, second = (read_trial(p) for p in prepared.session.trial_files())
+    assert first.board["tactile"][-1] > 300  # the case: the last trial ended loaded
+    for trial in (first, second):  # 50 ms: the fingers touch the fruit 70 ms in
+        assert trial.board["tactile"][:8].max() <= 5

@@ -60,6 +60,7 @@ class RealisticBoardSignals:
         self.adc_noise = f.adc_noise_counts
         self._trial = None
         self._rng: np.random.Generator | None = None
+        self._last_sample_s = math.inf  # no sample yet: no gap to make up
         # the ADC noise of the next samples, as Python floats: the sums and roundings
         # below cost a third of this method on numpy scalars
         self._adc: list[list[float]] = []
@@ -87,7 +88,12 @@ class RealisticBoardSignals:
         imu = self.imu.counts(t_s)
         g = w.grasp
         pos = w._pos
-        dt = self.dt
+        # nothing samples the board between trials, but its silicone and FSRs go on
+        # relaxing: the first sample after such a gap advances them over all of it, or
+        # a trial would open on the last one's final reading
+        gap = t_s - self._last_sample_s
+        self._last_sample_s = t_s
+        dt = gap if gap > 1.5 * self.dt else self.dt
 
         # tension: what the fingers carry, the front mass's inertia, the cable's tug
         carried = g.friction_n if g is not None else 0.0
