@@ -32,8 +32,9 @@ def test_run_on_the_builtin_sim_says_so_first_and_ends_with_the_summary(tmp_path
     assert "built-in simulated rig" in lines[0]
     # piped, where no bar can redraw, it logs each trial's pull and end as they come
     steps = [line for line in lines if line.startswith("trial ") and ": " in line]
-    assert steps[:2] == ["trial 1/2: pulling", steps[1]] and steps[2] == "trial 2/2: pulling"
+    assert steps[0] == "trial 1/2: pulling" and steps[2] == "trial 2/2: pulling"
     assert steps[1].startswith("trial 1/2: complete, ") and steps[1].endswith(" s")
+    assert steps[3].startswith("trial 2/2: complete, ") and len(steps) == 4
     assert any("session summary" in line for line in lines)
     session = next(tmp_path.iterdir())
     assert lines[-1] == f"session: {session}"
