@@ -280,12 +280,16 @@ def test_the_camera_sees_the_fruit_and_every_frame_differs():
     assert len(set(jpegs)) == len(jpegs)
     import cv2
 
-    img = cv2.imdecode(np.frombuffer(jpegs[-1], np.uint8), cv2.IMREAD_COLOR)
-    # the sensor noise is fresh across the whole view, not only where the fruit is
-    before = cv2.imdecode(np.frombuffer(jpegs[-2], np.uint8), cv2.IMREAD_COLOR)
-    changed = np.any(img != before, axis=2)
-    assert changed.mean() > 0.6
-    assert changed[:, :40].mean() > 0.6  # the left finger and the background behind it
+    images = [cv2.imdecode(np.frombuffer(j, np.uint8), cv2.IMREAD_COLOR) for j in jpegs[-8:]]
+    img = images[-1]
+    # the sensor noise is fresh across the whole view, not only where the fruit is: a
+    # segment outside the fruit's carries one of four noise draws of its view, so a pixel
+    # of it differs from the last frame's in about 0.6 of the pairs (0.8 where the draws
+    # differ), and in none if the noise held still
+    changed = [np.any(a != b, axis=2) for a, b in zip(images[:-1], images[1:], strict=True)]
+    assert np.mean([c.mean() for c in changed]) > 0.5
+    left = [c[:, :40].mean() for c in changed]  # the left finger and the background behind
+    assert np.mean(left) > 0.5 and min(left) > 0.3, left
     hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
     red = cv2.inRange(hsv, (0, 100, 50), (10, 255, 255)) | cv2.inRange(
         hsv, (170, 100, 50), (180, 255, 255)
@@ -441,3 +445,29 @@ def test_a_trial_opens_on_unloaded_fsrs_though_the_last_one_ended_holding_the_fr
     assert first.board["tactile"][-1] > 300  # the case: the last trial ended loaded
     for trial in (first, second):  # 50 ms: the fingers touch the fruit 70 ms in
         assert trial.board["tactile"][:8].max() <= 5
+
+
+def test_a_trial_opens_on_a_settled_exposure_and_balance_whatever_the_last_one_saw(tmp_path):
+    """Nobody records the camera between trials, but its auto-exposure and white balance
+    go on adapting. Seed 4242's second trial is a pick and its third follows a failed
+    grasp; the trials used to open on the last one's final gain and balance (the first on
+    the camera's power-up gain), so the same background read 62–70 in luma and 125–129
+    in Cr at the first frame of the three trials."""
+    import cv2
+
+    from datasets.trialdata import read_trial
+
+    prepared = start_session("mixed", 3, seed=4242, out=tmp_path)
+    prepared.run()
+    trials = [read_trial(p) for p in prepared.session.trial_files()]
+    assert [t.outcome["result"] for t in trials] == [
+        "failed_grasp",
+        "successful_pick",
+        "failed_grasp",
+    ]
+    stand = []  # the stand above the fingers: neither the fruit nor the fingers cover it
+    for t in trials:
+        img = cv2.imdecode(np.frombuffer(t.jpegs[0], np.uint8), cv2.IMREAD_COLOR)
+        stand.append(cv2.cvtColor(img, cv2.COLOR_BGR2YCrCb)[20:120, 560:720].mean(axis=(0, 1)))
+    spread = np.ptp(np.array(stand), axis=0)
+    assert np.all(spread < 0.5), f"luma, Cr, Cb of the stand at each trial's opening: {stand}"

@@ -51,6 +51,9 @@ from rig.sim.twins.scene import (
 BANK_FRAMES = 4
 BANK_VIEWS = 64  # views kept; the oldest goes first
 BANK_SCENES = 128  # scenes (a view with the fruit and leaf where they are) kept
+# how far the camera's control loops catch up over frames nobody recorded: many of the
+# white balance's time constants, so they have settled
+UNRECORDED_CATCH_UP_S = 10
 
 
 class Banks:
@@ -113,6 +116,9 @@ class RealisticCameraPipeline:
             float(self.renderer.bg_v.mean()) - 128,
         )
         self._last_centre: tuple[float, float] | None = None
+        # frames since the last one anybody recorded: the camera streams before the
+        # session's first trial too, so its loops have settled on the first view
+        self._unrecorded_frames = UNRECORDED_CATCH_UP_S * int(camera.rate_hz)
         # the bank frames of each view and each scene, decided on the world's thread (so
         # the same seed gives the same bytes wherever and however the frames are made)
         holders: dict[int, int] = {}
@@ -165,9 +171,11 @@ class RealisticCameraPipeline:
         if not subscribed:
             self._abandon()
             self._last_centre = None
+            self._unrecorded_frames += 1
             return
         maker = self.start()
-        shot = self._shot()
+        shot = self._shot(self._unrecorded_frames)
+        self._unrecorded_frames = 0
         seed = (self.world.seed, self.world.trial_index, shot.index)
         # a scene (everything the frame draws, bar its noise) seen BANK_FRAMES times is
         # composed from those frames' segments; a new one encodes where the fruit and the
@@ -202,7 +210,28 @@ class RealisticCameraPipeline:
             log_ns, publish_ns = self.stamps(t0)
             self.camera._publish_stamped(log_ns, publish_ns, image)
 
-    def _shot(self) -> Shot:
+    def _adapt(self, closing: float, frac: float, fruit_luma: float, fruit_chroma) -> None:
+        """One frame of the camera's control loops on a view with the fingers at
+        `closing` and the fruit (its luma and chroma) covering `frac` of it."""
+        # auto-exposure: step the gain towards the target brightness of the whole view,
+        # the fingers in front (most of it) included
+        fingers = min(0.8, (640 - (330 - 90 * closing)) / 640 * 0.92)
+        frac = min(frac, 1.0 - fingers)
+        mean = self.gain * (
+            self.bg_luma * (1 - frac - fingers) + FINGER_LUMA * fingers + fruit_luma * frac
+        )
+        want = self.gain * (self.target / max(mean, 1.0)) ** self.cfg.ae_rate
+        if abs(math.log(want / self.gain)) > self.cfg.ae_step:
+            self.gain = min(4.0, max(0.3, want))
+        # grey-world white balance, towards cancelling the scene's mean chroma
+        k = 1.0 - math.exp(-1.0 / (self.camera.rate_hz * self.cfg.awb_time_constant_s))
+        for i in range(2):
+            scene = self.bg_chroma[i] * (1 - frac) + fruit_chroma[i] * frac
+            self.wb[i] += (-0.5 * scene - self.wb[i]) * k
+
+    def _shot(self, unrecorded_frames: int = 0) -> Shot:
+        """This frame's Shot, after the control loops have caught up with the
+        `unrecorded_frames` frames before it that nobody recorded."""
         w, cam = self.world, self.camera
         width, height = cam.width, cam.height
         f = FOCAL_PX_AT_720 * height / 720.0
@@ -250,22 +279,14 @@ class RealisticCameraPipeline:
                 )
         if fruit is None:
             self._last_centre = None
-        # auto-exposure: step the gain towards the target brightness of the whole view,
-        # the fingers in front (most of it) included
         closing = min(1.0, sum(w.hand.phi) / 2 / 0.16)
-        fingers = min(0.8, (640 - (330 - 90 * closing)) / 640 * 0.92)
-        frac = min(frac, 1.0 - fingers)
-        mean = self.gain * (
-            self.bg_luma * (1 - frac - fingers) + FINGER_LUMA * fingers + fruit_luma * frac
-        )
-        want = self.gain * (self.target / max(mean, 1.0)) ** self.cfg.ae_rate
-        if abs(math.log(want / self.gain)) > self.cfg.ae_step:
-            self.gain = min(4.0, max(0.3, want))
-        # grey-world white balance, towards cancelling the scene's mean chroma
-        k = 1.0 - math.exp(-1.0 / (cam.rate_hz * self.cfg.awb_time_constant_s))
-        for i in range(2):
-            scene = self.bg_chroma[i] * (1 - frac) + fruit_chroma[i] * frac
-            self.wb[i] += (-0.5 * scene - self.wb[i]) * k
+        # nobody records between trials, but a real camera's exposure and white balance
+        # go on adapting: they catch up here over the frames nobody recorded (at most
+        # UNRECORDED_CATCH_UP_S of them), as if the view had been this one, the next
+        # fruit seated, all along; without it a trial opened on the last one's final
+        # balance (after a failed grasp, that of the view without the fruit)
+        for _ in range(1 + min(unrecorded_frames, UNRECORDED_CATCH_UP_S * int(cam.rate_hz))):
+            self._adapt(closing, frac, fruit_luma, fruit_chroma)
         sigma = math.sqrt(self.read_noise**2 + self.shot_noise * self.target) * math.sqrt(
             max(1.0, self.gain)
         )
