@@ -29,7 +29,7 @@ _MARKED_EVENTS = ("pull_started", "release_fired", "pull_finished", "gripper_ope
 GYRO_PANEL = "gyro z − median (°/s)"
 _GYRO_BULK_PERCENT = (2.0, 98.0)
 # the board's IMUs in the order its frames carry them (datasets never imports the board)
-_IMUS = ("IMU 0, left finger", "IMU 1, right finger", "IMU 2, body")
+IMU_NAMES = ("IMU 0, left finger", "IMU 1, right finger", "IMU 2, body")
 
 
 def plot_trial(
@@ -56,7 +56,7 @@ def trial_figure(
         ("IR (counts)", [(trial.board.get("ir"), "IR")]),
         ("tactile (counts)", [(trial.board.get("tactile"), "tactile")]),
         ("|accel| (m/s²)", _imu_lines(trial)),
-        (GYRO_PANEL, _gyro_z_lines(trial)),
+        (GYRO_PANEL, gyro_z_lines(trial)),
         ("fruit pixels", [(_pixels(trial, camera or CameraConfig()), "pixels")]),
     ]
     fig = Figure(figsize=(12, 12.5), layout="constrained")
@@ -78,7 +78,9 @@ def trial_figure(
                 ax.plot(x, values, lw=0.8, label=name)
         ax.set_ylabel(title)
         if title == GYRO_PANEL:
-            _show_the_bulk(ax, [v for v, _ in lines if v is not None])
+            bulk = bulk_limits([v for v, _ in lines if v is not None])
+            if bulk is not None:
+                ax.set_ylim(*bulk)
         if len(lines) > 1:
             ax.legend(loc="upper right", fontsize=7)
         for e in trial.events:
@@ -116,10 +118,11 @@ def _imu_lines(trial: TrialData):
     if accel is None or accel.ndim != 3:
         return [(None, "accel")]
     mags = np.linalg.norm(accel, axis=2)
-    return [(mags[:, i], name) for i, name in enumerate(_IMUS[: mags.shape[1]])]
+    return [(mags[:, i], name) for i, name in enumerate(IMU_NAMES[: mags.shape[1]])]
 
 
-def _gyro_z_lines(trial: TrialData):
+def gyro_z_lines(trial: TrialData) -> list[tuple[np.ndarray | None, str]]:
+    """Each IMU's z rate (°/s) less its trial's median, with the IMU's name."""
     gyro = trial.board.get("gyro")
     if gyro is None or gyro.ndim != 3:
         return [(None, "gyro")]
@@ -128,18 +131,19 @@ def _gyro_z_lines(trial: TrialData):
     for i in range(rates.shape[1]):
         if known[:, i].any():
             rates[:, i] -= np.median(rates[known[:, i], i])
-    return [(rates[:, i], name) for i, name in enumerate(_IMUS[: rates.shape[1]])]
+    return [(rates[:, i], name) for i, name in enumerate(IMU_NAMES[: rates.shape[1]])]
 
 
-def _show_the_bulk(ax, lines: list[np.ndarray]) -> None:
-    """Limit the axis to the samples' bulk, so short shocks do not flatten the rest."""
+def bulk_limits(lines: list[np.ndarray]) -> tuple[float, float] | None:
+    """Axis limits that show the samples' bulk, so that short shocks do not flatten
+    the rest; None where no sample is known."""
     values = np.concatenate(lines) if lines else np.empty(0)
     values = values[np.isfinite(values)]
     if not len(values):
-        return
+        return None
     low, high = np.percentile(values, _GYRO_BULK_PERCENT)
     pad = max(0.5 * (high - low), 0.5)
-    ax.set_ylim(low - pad, high + pad)
+    return float(low - pad), float(high + pad)
 
 
 def _pixels(trial: TrialData, camera: CameraConfig):

@@ -25,7 +25,7 @@ from acquisition.session import open_session
 from datasets.errors import DatasetError, LabelError
 from datasets.labelling import review_trial, trial_files
 from datasets.labels import CLASS_RULE, REVIEWED, TrialLabels, read_labels
-from datasets.plots import COLOURS
+from datasets.plots import COLOURS, IMU_NAMES, bulk_limits, gyro_z_lines
 from datasets.trialdata import TrialData, read_trial
 from rig.samples import GRASP_STATES
 
@@ -92,12 +92,17 @@ class ReviewApp:
         for name, title in (("tension", "tension"), ("ir", "IR"), ("tactile", "tactile")):
             if name in data.board:
                 series.append((title, "counts", [(name, "board", data.board[name])]))
-        for name, unit in (("accel", "m/s²"), ("gyro", "rad/s")):
-            values = data.board.get(name)
-            if values is not None and values.ndim == 3:
-                mags = np.linalg.norm(values, axis=2)
-                lines = [(f"IMU {i}", "board", mags[:, i]) for i in range(mags.shape[1])]
-                series.append((f"|{name}|", unit, lines))
+        accel = data.board.get("accel")
+        if accel is not None and accel.ndim == 3:
+            mags = np.linalg.norm(accel, axis=2)
+            lines = [(IMU_NAMES[i], "board", mags[:, i]) for i in range(mags.shape[1])]
+            series.append(("|accel|", "m/s²", lines))
+        # the fingers' z rate is how fast they bend under the pull (a few °/s against
+        # offsets of tens, and shocks of hundreds): less its median, on the bulk's axis
+        rates = [(v, name) for v, name in gyro_z_lines(data) if v is not None]
+        if rates:
+            series.append(("gyro z − median", "°/s", [(name, "board", v) for v, name in rates]))
+        clips = {"gyro z − median": bulk_limits([v for v, _ in rates])}
         return {
             "trial": n,
             "file": path.name,
@@ -105,7 +110,13 @@ class ReviewApp:
             "timelines": {"board": board_t.tolist(), "loadcell": (data.loadcell_t - t0).tolist()},
             "span_ns": [int(board_t[0]), int(board_t[-1])] if len(board_t) else [0, 0],
             "panels": [
-                {"title": title, "unit": unit, "lines": [_line(*line) for line in lines]}
+                {
+                    "title": title,
+                    "unit": unit,
+                    "lines": [_line(*line) for line in lines],
+                    # the axis never reaches past these, however far a shock does
+                    "clip": clips.get(title),
+                }
                 for title, unit, lines in series
             ],
             "markers": [

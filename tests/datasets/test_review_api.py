@@ -94,12 +94,28 @@ def test_a_trial_has_every_trace_on_one_time_axis_with_its_events_and_classes(sl
     assert answer["timelines"]["board"] == (data.board_t - t0).tolist()
     assert answer["timelines"]["loadcell"] == (data.loadcell_t - t0).tolist()
     titles = [p["title"] for p in answer["panels"]]
-    assert titles == ["load cell", "tension", "IR", "tactile", "|accel|", "|gyro|"]
+    assert titles == ["load cell", "tension", "IR", "tactile", "|accel|", "gyro z − median"]
     force = answer["panels"][0]["lines"][0]["values"]
     np.testing.assert_allclose(force, data.force_n, rtol=1e-3, atol=1e-3)
     tension = answer["panels"][1]["lines"][0]["values"]
     assert tension == data.board["tension"].tolist()
-    assert [line["name"] for line in answer["panels"][4]["lines"]] == ["IMU 0", "IMU 1", "IMU 2"]
+    imus = ["IMU 0, left finger", "IMU 1, right finger", "IMU 2, body"]
+    assert [line["name"] for line in answer["panels"][4]["lines"]] == imus
+    # the gyros: each IMU's z rate in °/s less its median, to the four digits sent
+    gyro = answer["panels"][5]
+    assert (gyro["unit"], [line["name"] for line in gyro["lines"]]) == ("°/s", imus)
+    rates = np.degrees(data.board["gyro"][:, :, 2])
+    for i, line in enumerate(gyro["lines"]):
+        expected = rates[:, i] - np.median(rates[:, i])
+        np.testing.assert_allclose(line["values"], expected, rtol=1e-3, atol=1e-6)
+    # its axis shows the bulk of the samples, not the valve's and the release's shocks
+    sent = np.array([line["values"] for line in gyro["lines"]], dtype=float)
+    low, high = gyro["clip"]
+    bulk_low, bulk_high = np.percentile(sent, [2, 98])
+    assert low < bulk_low and bulk_high < high
+    assert high - low < (bulk_high - bulk_low) * 2.0 + 1.0
+    assert np.abs(sent).max() > max(-low, high)
+    assert [p["clip"] for p in answer["panels"][:5]] == [None] * 5
     # the per-sample classes are exactly the class rule's over the board samples
     assert answer["classes"] == labels.classes(data.board_t).tolist()
     assert answer["labels"]["failure_ns"] == labels.failure_ns - t0

@@ -19,7 +19,7 @@ const INK = {
   axis: "#555",
   selected: "#1a5fd0",
 };
-const MIN_SPAN = { counts: 40, N: 0.5, "m/s²": 2, "rad/s": 0.5 };  // the least y range shown
+const MIN_SPAN = { counts: 40, N: 0.5, "m/s²": 2, "°/s": 2 };  // the least y range shown
 const MARKER_NAMES = {
   pull_started: "pull start", release_fired: "release", pull_finished: "pull end",
   gripper_opened: "opened",
@@ -318,6 +318,11 @@ function visibleRange(panel) {
     }
   }
   if (!Number.isFinite(lo)) return [0, 1];
+  // a panel with limits (the gyros': their shocks would flatten the bending) stays within
+  if (panel.clip) {
+    [lo, hi] = [Math.max(lo, panel.clip[0]), Math.min(hi, panel.clip[1])];
+    if (hi < lo) [lo, hi] = panel.clip; // every visible sample beyond one limit
+  }
   // a flat trace stays flat on screen: ADC noise is not drawn as if it were a signal
   const least = MIN_SPAN[panel.unit] ?? 1e-9;
   if (hi - lo < least) {
