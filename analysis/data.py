@@ -25,6 +25,34 @@ class Split:
     def __len__(self) -> int:
         return len(self.y)
 
+    def in_content_order(self) -> "Split":
+        """The same rows trial by trial, the trials ordered by a digest of their labels
+        and sample times (each trial's rows kept in time), groups renumbered.
+
+        A model is fitted on its training rows in this order, because their order sets a
+        forest's bootstrap draws and an LSTM's batches. The trials' ids start with their
+        session's random uid, so the rows' own order (by id) changed whenever the same
+        sessions were recorded again (a simulated study re-run from its seeds): the same
+        bytes gave cells up to 8 points apart and false-slip counts of 24 and 91. Nor does
+        a session folder's name (its start time) order sessions recorded side by side.
+        The digest depends only on what a trial recorded and how it was labelled."""
+        starts = np.flatnonzero(np.r_[True, np.diff(self.groups) != 0])
+        ends = np.r_[starts[1:], len(self.groups)]
+        digests = [
+            hashlib.sha256(self.y[a:b].tobytes() + self.t_s[a:b].tobytes()).hexdigest()
+            for a, b in zip(starts, ends, strict=True)
+        ]
+        ranked = sorted(range(len(starts)), key=lambda k: (digests[k], k))
+        order = np.concatenate([np.arange(starts[k], ends[k]) for k in ranked])
+        sizes = [ends[k] - starts[k] for k in ranked]
+        return Split(
+            self.X[order],
+            self.y[order],
+            np.repeat(np.arange(len(ranked), dtype=np.int64), sizes),
+            [self.trial_ids[self.groups[starts[k]]] for k in ranked],
+            self.t_s[order],
+        )
+
 
 @dataclass
 class Data:

@@ -89,6 +89,8 @@ def prepare(
     for name, split in data.splits.items():
         if name != "train" and name not in splits:
             continue
+        if name == "train":  # fitted in the order `analysis.fit` fits it
+            split = split.in_content_order()
         Xn = _mapped(folder / f"{tag}-{name}-X.npy", scaler.apply(split.X))
         s = SplitInputs(Xn, split.y, split.groups, split.trial_ids, split.t_s)
         if periodic:

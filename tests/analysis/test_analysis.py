@@ -392,3 +392,41 @@ def test_lstm_without_torch_names_the_extra(tmp_path, dataset_dir, capsys, monke
     assert main([*args, "--model", "lstm", "--out", str(tmp_path / "m")]) == 2
     out = capsys.readouterr().out
     assert "pip install -e '.[lstm]'" in out and len(out.strip().splitlines()) == 1
+
+
+def test_the_same_recorded_trials_fit_the_same_forest_whatever_their_sessions_ids(data):
+    """Recorded again from the same seeds, a session has the same bytes and a new random
+    uid, which starts its trials' ids: the dataset's rows come in another order. The
+    forest is fitted on its trials in an order of their own content, so it is the same
+    forest, tree for tree, and decides every validation row the same."""
+    import dataclasses
+
+    from analysis.data import Split
+
+    train = data.split("train")
+    # new ids that sort the other way round, and the rows in their order, as a dataset
+    # of the sessions recorded again would hold them
+    renamed = {t: f"{len(train.trial_ids) - k:04d}-{t}" for k, t in enumerate(train.trial_ids)}
+    by_new_id = sorted(range(len(train.trial_ids)), key=lambda g: renamed[train.trial_ids[g]])
+    order = np.concatenate([np.flatnonzero(train.groups == g) for g in by_new_id])
+    regrouped = np.repeat(np.arange(len(by_new_id)), [np.sum(train.groups == g) for g in by_new_id])
+    again = dataclasses.replace(
+        data,
+        splits={
+            **data.splits,
+            "train": Split(
+                train.X[order],
+                train.y[order],
+                regrouped,
+                [renamed[train.trial_ids[g]] for g in by_new_id],
+                train.t_s[order],
+            ),
+        },
+    )
+    assert not np.array_equal(again.split("train").y, train.y)  # the rows did move
+    first, second = (fit(d, "imu+ir", "rf", FAST, validate=False) for d in (data, again))
+    for a, b in zip(first.estimator.estimators_, second.estimator.estimators_, strict=True):
+        assert np.array_equal(a.tree_.threshold, b.tree_.threshold)
+    val = data.split("val")
+    rows = data.take("val", first.inputs)
+    assert np.array_equal(first.predict(rows, val.groups), second.predict(rows, val.groups))
