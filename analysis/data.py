@@ -76,10 +76,10 @@ class Data:
             )
         return self.splits[name]
 
-    def take(self, split: str, names: list[str]) -> np.ndarray:
-        """The raw columns `names` of a split, in that order."""
+    def take(self, split: "str | Split", names: list[str]) -> np.ndarray:
+        """The raw columns `names` of a split (its name, or the split itself), in order."""
         index = [self.feature_names.index(n) for n in names]
-        return self.split(split).X[:, index]
+        return (self.split(split) if isinstance(split, str) else split).X[:, index]
 
 
 def from_dataset(dataset) -> Data:

@@ -51,7 +51,7 @@ def fit(
     scaler = MinMax.from_manifest(data.normalisation, inputs)
     # in an order that the same recorded bytes give again, however the sessions are named
     train = data.split("train").in_content_order()
-    Xn = scaler.apply(train.X[:, [data.feature_names.index(n) for n in inputs]])
+    Xn = scaler.apply(data.take(train, inputs))
     start = time.perf_counter()
     history = None
     if isinstance(cfg, ForestConfig):  # the same as kind == "rf", checked above
