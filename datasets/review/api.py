@@ -88,21 +88,24 @@ class ReviewApp:
         labels = read_labels(self.session_dir, n)
         t0 = labels.trial_start_ns if labels is not None else data.start_ns
         board_t = data.board_t - t0
-        series = [("load cell", "N", [("force", "loadcell", data.force_n)])]
+        # (title, unit, lines, the limits its axis stays within or None)
+        series: list[tuple[str, str, list, tuple[float, float] | None]] = [
+            ("load cell", "N", [("force", "loadcell", data.force_n)], None)
+        ]
         for name, title in (("tension", "tension"), ("ir", "IR"), ("tactile", "tactile")):
             if name in data.board:
-                series.append((title, "counts", [(name, "board", data.board[name])]))
+                series.append((title, "counts", [(name, "board", data.board[name])], None))
         accel = data.board.get("accel")
         if accel is not None and accel.ndim == 3:
             mags = np.linalg.norm(accel, axis=2)
             lines = [(IMU_NAMES[i], "board", mags[:, i]) for i in range(mags.shape[1])]
-            series.append(("|accel|", "m/s²", lines))
+            series.append(("|accel|", "m/s²", lines, None))
         # the fingers' z rate is how fast they bend under the pull (a few °/s against
         # offsets of tens, and shocks of hundreds): less its median, on the bulk's axis
         rates = [(v, name) for v, name in gyro_z_lines(data) if v is not None]
         if rates:
-            series.append(("gyro z − median", "°/s", [(name, "board", v) for v, name in rates]))
-        clips = {"gyro z − median": bulk_limits([v for v, _ in rates])}
+            lines = [(name, "board", v) for v, name in rates]
+            series.append(("gyro z − median", "°/s", lines, bulk_limits([v for v, _ in rates])))
         return {
             "trial": n,
             "file": path.name,
@@ -115,9 +118,9 @@ class ReviewApp:
                     "unit": unit,
                     "lines": [_line(*line) for line in lines],
                     # the axis never reaches past these, however far a shock does
-                    "clip": clips.get(title),
+                    "clip": clip,
                 }
-                for title, unit, lines in series
+                for title, unit, lines, clip in series
             ],
             "markers": [
                 {"kind": e.kind, "t_ns": e.t_ns - t0}
