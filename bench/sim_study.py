@@ -16,6 +16,10 @@ beside the paper's.
   `rig/rigs/sim-plant.toml` (fruit on its plant; two thirds of the trials at a light
   grip, so that about half the set are failed grasps, as in the paper's 15/15);
 - labeller: one more `mixed` session per `--label-seeds` seed, scored against `/sim/truth`.
+- fits: every model once per `--fit-seeds` seed (`rig analyze --seed`); with more than
+  one, a cell is the fits' mean beside their range and an event count is given fit by
+  fit, because one fit is one draw (forest cells move by up to about 7 points from the
+  seed alone, the LSTM's by tens).
 
 Each step skips what is already there, so a run that stopped goes on where it was:
 
@@ -180,8 +184,14 @@ def build(splits, out: Path, log: Path) -> Path:
     return data
 
 
+def _suffix(seed: int) -> str:
+    """Fit seed 0 keeps the folder names of a study of one fit; the others add theirs."""
+    return "" if seed == 0 else f"-seed{seed}"
+
+
 def analyze(data: Path, out: Path, args, log: Path) -> None:
-    """The forest first (val and test ablation, the combinations), then the LSTM."""
+    """The forest first (val and test ablation, the combinations), then the LSTM; each
+    once per `--fit-seeds` seed, the models' seed (`rig analyze --seed`)."""
     steps = [("ablation-val", "ablation", "val", "rf"), ("ablation-test", "ablation", "test", "rf")]
     if not args.skip_combos:
         steps.append(("combos", "combos", None, "both" if args.lstm_combos else "rf"))
@@ -189,32 +199,42 @@ def analyze(data: Path, out: Path, args, log: Path) -> None:
         steps.append(("ablation-val-lstm", "ablation", "val", "lstm"))
         if args.lstm_test:
             steps.append(("ablation-test-lstm", "ablation", "test", "lstm"))
-    for folder_name, action, split, model in steps:
-        folder = out / folder_name
-        if (folder / "results.json").exists():
+    for seed in args.fit_seeds:
+        for folder_name, action, split, model in steps:
+            folder = out / (folder_name + _suffix(seed))
+            if (folder / "results.json").exists():
+                continue
+            cmd = [*RIG, "analyze", action, "--dataset", data, "--model", model]
+            if split is not None:
+                cmd += ["--split", split]
+            if model != "rf" and args.lstm_subsample > 1:
+                cmd += ["--lstm-subsample", args.lstm_subsample]
+            run([*cmd, "--seed", seed, "--out", folder, "--overwrite"], log)
+
+
+def _merged(out: Path, split: str, seeds) -> list[dict]:
+    """The forest's ablation of `split` with the LSTM's results added where run, one per
+    fit seed whose forest has run."""
+    merged = []
+    for seed in seeds:
+        path = out / f"ablation-{split}{_suffix(seed)}" / "results.json"
+        if not path.exists():
             continue
-        cmd = [*RIG, "analyze", action, "--dataset", data, "--model", model]
-        if split is not None:
-            cmd += ["--split", split]
-        if model != "rf" and args.lstm_subsample > 1:
-            cmd += ["--lstm-subsample", args.lstm_subsample]
-        run([*cmd, "--out", folder, "--overwrite"], log)
+        result = json.loads(path.read_text())
+        lstm = out / f"ablation-{split}-lstm{_suffix(seed)}" / "results.json"
+        if lstm.exists():
+            other = json.loads(lstm.read_text())
+            result["models"] = [*result["models"], "lstm"]
+            result["lstm_configs"] = other.get("configs")
+            for sensor, models in other["results"].items():
+                result["results"].setdefault(sensor, {}).update(models)
+        merged.append(result)
+    return merged
 
 
-def _merged(out: Path, split: str) -> dict | None:
-    """The forest's ablation of `split` with the LSTM's results added where run."""
-    path = out / f"ablation-{split}" / "results.json"
-    if not path.exists():
-        return None
-    result = json.loads(path.read_text())
-    lstm = out / f"ablation-{split}-lstm" / "results.json"
-    if lstm.exists():
-        other = json.loads(lstm.read_text())
-        result["models"] = [*result["models"], "lstm"]
-        result["lstm_configs"] = other.get("configs")
-        for sensor, models in other["results"].items():
-            result["results"].setdefault(sensor, {}).update(models)
-    return result
+def _combos(out: Path, seeds) -> list[dict]:
+    paths = [out / f"combos{_suffix(seed)}" / "results.json" for seed in seeds]
+    return [json.loads(p.read_text()) for p in paths if p.exists()]
 
 
 # --- the report ----------------------------------------------------------------------
@@ -225,17 +245,32 @@ def _f1(result: dict, sensor: str, kind: str, cls: str) -> float | None:
     return None if r is None else 100 * r["per_class"][cls]["f1"]
 
 
-def ablation_section(result: dict, split: str) -> tuple[str, dict]:
-    kinds = [k for k in ("rf", "lstm") if k in result["models"]]
+def _f1s(results: list[dict], sensor: str, kind: str, cls: str) -> list[float]:
+    """The cell's F1 in each fit that has it."""
+    return [v for r in results if (v := _f1(r, sensor, kind, cls)) is not None]
+
+
+def _mean(values) -> float:
+    return sum(values) / len(values)
+
+
+def ablation_section(results: list[dict], split: str) -> tuple[str, dict]:
+    """The ablation's tables: one fit's F1, or the mean of several with their range."""
+    kinds = [k for k in ("rf", "lstm") if any(k in r["models"] for r in results)]
+    several = any(len([r for r in results if k in r["models"]]) > 1 for k in kinds)
     lines = [
         f"F1 per class on the **{split}** split (%), simulator beside the paper's validation "
-        "figure: `sim (paper)`; bold where the simulator is within ±10 points.",
+        "figure: `sim (paper)`"
+        + (", where `sim` is the mean of the fits and `[low–high]` their range" if several else "")
+        + "; bold where the simulator is within ±10 points.",
         "",
     ]
     tally = {}
     for kind in kinds:
         idx = 0 if kind == "rf" else 1
+        fits = [r for r in results if kind in r["models"]]
         within = total = 0
+        within_by_fit = [0] * len(fits)
         lines.append(f"**{'Random forest' if kind == 'rf' else 'LSTM'}**")
         lines.append("")
         for group in (SENSORS[:4], SENSORS[4:]):
@@ -246,29 +281,39 @@ def ablation_section(result: dict, split: str) -> tuple[str, dict]:
                 row = [cl]
                 for s in group:
                     paper = PAPER_ABLATION[s][idx][CLASSES.index(c)]
-                    sim = _f1(result, s, kind, c)
-                    if sim is None:
+                    values = _f1s(fits, s, kind, c)
+                    if not values:
                         row.append(f"– ({paper})")
                         continue
+                    sim = _mean(values)
                     ok = abs(sim - paper) <= WITHIN
                     within += ok
                     total += 1
-                    cell = f"{sim:.0f} ({paper})"
+                    for i, r in enumerate(fits):
+                        v = _f1(r, s, kind, c)
+                        within_by_fit[i] += v is not None and abs(v - paper) <= WITHIN
+                    spread = f" [{min(values):.0f}–{max(values):.0f}]" if len(values) > 1 else ""
+                    cell = f"{sim:.0f}{spread} ({paper})"
                     row.append(f"**{cell}**" if ok else cell)
                 lines.append("| " + " | ".join(row) + " |")
             lines.append("")
-        lines.append(f"{within} of {total} cells within ±{WITHIN} points of the paper's.")
+        summary = f"{within} of {total} cells within ±{WITHIN} points of the paper's"
+        if len(fits) > 1:
+            summary += f" by the mean of {len(fits)} fits; by fit " + ", ".join(
+                str(n) for n in within_by_fit
+            )
+        lines.append(summary + ".")
         lines.append("")
         tally[kind] = (within, total)
     return "\n".join(lines), tally
 
 
-def findings(ablation: dict, combos: dict | None) -> list[str]:
-    """The paper's findings, checked on the simulator (RF)."""
+def findings(ablation: list[dict], combos: list[dict]) -> list[str]:
+    """The paper's findings, checked on the simulator (RF; the mean over fits)."""
     out = []
 
     def f(s, c):
-        return _f1(ablation, s, "rf", c)
+        return _mean(_f1s(ablation, s, "rf", c))
 
     easiest = []
     for s in SENSORS:
@@ -294,11 +339,16 @@ def findings(ablation: dict, combos: dict | None) -> list[str]:
         f"- tension the best of those four on successful pick: "
         f"{'holds' if best == 'tension' else f'does not hold (best: {best})'}"
     )
-    if combos is not None and "plant" in combos["splits"]:
+    with_plant = [r for r in combos if "plant" in r["splits"]]
+    if with_plant:
 
-        def usp(k):
-            r = combos["results"][k].get("rf")
-            return r["splits"]["plant"]["events"]["counts"]["unsustained_successful_pick"]
+        def usp(k) -> list[int]:
+            return [
+                r["results"][k]["rf"]["splits"]["plant"]["events"]["counts"][
+                    "unsustained_successful_pick"
+                ]
+                for r in with_plant
+            ]
 
         pairs = [
             ("imu+ir", "imu+ir+tension"),
@@ -306,42 +356,54 @@ def findings(ablation: dict, combos: dict | None) -> list[str]:
             ("imu+tactile", "imu+tension+tactile"),
             ("imu+camera_com", "imu+tension+camera_com"),
         ]
-        cut = [usp(b) <= usp(a) for a, b in pairs]
-        detail = ", ".join(f"{a} {usp(a)} → +tension {usp(b)}" for a, b in pairs)
+        cut = [sum(usp(b)) <= sum(usp(a)) for a, b in pairs]
+        fewer = any(sum(usp(b)) < sum(usp(a)) for a, b in pairs)
+        detail = ", ".join(f"{a} {_counts(usp(a))} → +tension {_counts(usp(b))}" for a, b in pairs)
         out.append(
-            f"- adding tension cuts unsustained successful picks on plant data: "
-            f"{'holds' if all(cut) and any(usp(b) < usp(a) for a, b in pairs) else 'does not hold'}"
-            f" ({detail})"
+            f"- adding tension cuts unsustained successful picks on plant data"
+            f"{' (summed over the fits)' if len(with_plant) > 1 else ''}: "
+            f"{'holds' if all(cut) and fewer else 'does not hold'} ({detail})"
         )
     return out
 
 
-def combos_section(result: dict) -> str:
-    has_plant = "plant" in result["splits"]
+def _counts(values: list[int]) -> str:
+    """One fit's count, or each fit's, in seed order."""
+    return "/".join(str(v) for v in values)
+
+
+def combos_section(results: list[dict]) -> str:
+    first = results[0]
+    has_plant = "plant" in first["splits"]
+    several = len(results) > 1
     lines = [
-        "Events per combination, RF (LSTM where run); each cell `sim | paper`. Test: "
-        f"{_split_line(result, 'test')}; plant: "
-        f"{_split_line(result, 'plant') if has_plant else 'none'}.",
+        "Events per combination, RF (LSTM where run); each cell `sim | paper`"
+        + (f", `sim` as each of the {len(results)} fits' count in seed order" if several else "")
+        + f". Test: {_split_line(first, 'test')}; plant: "
+        f"{_split_line(first, 'plant') if has_plant else 'none'}.",
         "",
         "| combination | event | test sim | test paper | plant sim | plant paper |",
         "|---|---|---|---|---|---|",
     ]
-    for k in result["combinations"]:
+    for k in first["combinations"]:
         for e, el in zip(EVENTS, EVENT_LABELS, strict=True):
             paper = PAPER_EVENTS[k][e]
             cells = []
             for split in ("test", "plant"):
                 vals = []
                 for kind in ("rf", "lstm"):
-                    r = result["results"][k].get(kind)
-                    if r is None or split not in r["splits"]:
-                        continue
-                    vals.append(r["splits"][split]["events"]["counts"][e])
+                    counts = [
+                        r["results"][k][kind]["splits"][split]["events"]["counts"][e]
+                        for r in results
+                        if kind in r["results"][k] and split in r["results"][k][kind]["splits"]
+                    ]
+                    if counts:
+                        vals.append(_counts(counts))
                 cells.append(
-                    "–" if not vals else (f"{vals[0]}" + (f" ({vals[1]})" if len(vals) > 1 else ""))
+                    "–" if not vals else (vals[0] + (f" ({vals[1]})" if len(vals) > 1 else ""))
                 )
             lines.append(
-                f"| {result['labels'][k]} | {el} | {cells[0]} | {paper[0]} ({paper[1]}) | "
+                f"| {first['labels'][k]} | {el} | {cells[0]} | {paper[0]} ({paper[1]}) | "
                 f"{cells[1]} | {paper[2]} ({paper[3]}) |"
             )
     return "\n".join(lines)
@@ -398,10 +460,11 @@ def labeller_section(lab: dict, trials: int) -> list[str]:
 
 
 def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
-    val = _merged(out, "val")
-    test = _merged(out, "test")
-    combos_path = out / "combos" / "results.json"
-    combos = json.loads(combos_path.read_text()) if combos_path.exists() else None
+    val = _merged(out, "val", args.fit_seeds)
+    test = _merged(out, "test", args.fit_seeds)
+    combos = _combos(out, args.fit_seeds)
+    if not val:
+        raise SystemExit(f"no forest ablation of the validation split in {out}: run the study")
     meta = json.loads((out / "study.json").read_text())
     val_text, val_tally = ablation_section(val, "val")
     parts = [
@@ -420,11 +483,14 @@ def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
         "small sessions, and single magnitudes were tried on the training and validation "
         "sessions (each try is written up in the second half of this page); the test, "
         "plant and labeller seeds were never used to tune",
-        f"- dataset `{out / 'data'}`: {_split_line(val, 'train')} train, "
-        f"{_split_line(val, 'val')} val, {_split_line(val, 'test')} test, "
-        f"{_split_line(val, 'plant')} plant; split by session",
+        f"- dataset `{out / 'data'}`: {_split_line(val[0], 'train')} train, "
+        f"{_split_line(val[0], 'val')} val, {_split_line(val[0], 'test')} test, "
+        f"{_split_line(val[0], 'plant')} plant; split by session",
         "- the pipeline: `rig label` → `rig dataset build --train … --val … --test … --plant …` "
         "→ `rig analyze ablation --split val|test` → `rig analyze combos`",
+        f"- fits: every model with `rig analyze … --seed S` for S in "
+        f"{', '.join(map(str, args.fit_seeds))} (the forests' bootstrap draws and feature "
+        "choices, the LSTM's initial weights and batches)",
         "",
     ]
     notes = out / "notes.md"
@@ -444,7 +510,7 @@ def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
         )
     parts += ["", "### The paper's findings, on the simulator (RF, validation)", ""]
     parts += findings(val, combos)
-    if test is not None:
+    if test:
         test_text, _ = ablation_section(test, "test")
         parts += [
             "",
@@ -452,7 +518,7 @@ def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
             "",
             test_text,
         ]
-    if combos is not None:
+    if combos:
         parts += [
             "",
             "## The twelve combinations (the paper's results table)",
@@ -489,6 +555,14 @@ def main(argv=None) -> int:
         "--lstm-subsample", type=int, default=1, help="rig analyze --lstm-subsample (default 1)"
     )
     p.add_argument("--skip-combos", action="store_true")
+    p.add_argument(
+        "--fit-seeds",
+        type=int,
+        nargs="+",
+        default=[0],
+        metavar="S",
+        help="fit every model once per seed and report the mean and range (default 0)",
+    )
     p.add_argument("--report-only", action="store_true")
     args = p.parse_args(argv)
     out = args.out.resolve()
