@@ -18,8 +18,9 @@ beside the paper's.
 - labeller: one more `mixed` session per `--label-seeds` seed, scored against `/sim/truth`.
 - fits: every model once per `--fit-seeds` seed (`rig analyze --seed`); with more than
   one, a cell is the fits' mean beside their range and an event count is given fit by
-  fit, because one fit is one draw (forest cells move by up to about 7 points from the
-  seed alone, the LSTM's by tens).
+  fit, because one fit is one draw (in the study of 2026-12-25 the seed alone moved a
+  forest's cell on validation by at most 3 points, but an event count by up to 96 and
+  an LSTM's cell by up to 75).
 
 Each step skips what is already there, so a run that stopped goes on where it was:
 
