@@ -12,13 +12,16 @@ trial files (`/arm/state`, `/board`) and the labels `rig label` wrote; nothing e
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 from mcap.reader import make_reader
 
+from datasets.errors import DatasetError
 from datasets.labelling import trial_files
 from datasets.labels import read_labels
+from rig.errors import RigError
 from rig.samples import GRASP_STATES
 
 
@@ -28,7 +31,7 @@ def travel_by_class(session: Path) -> dict[str, list[np.ndarray]]:
     for trial, path in trial_files(session):
         labels = read_labels(session, trial)
         if labels is None:
-            raise SystemExit(f"{session}: trial {trial} has no labels; run `rig label` first")
+            raise DatasetError(f"{session}: trial {trial} has no labels; run `rig label` first")
         arm_t, poses, board_t = [], [], []
         with open(path, "rb") as f:
             for _, channel, message in make_reader(f).iter_messages(
@@ -65,7 +68,12 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     pooled: dict[str, list[np.ndarray]] = {name: [] for name in GRASP_STATES}
     for session in args.sessions:
-        for name, parts in travel_by_class(session).items():
+        try:
+            found = travel_by_class(session)
+        except (RigError, OSError) as e:  # a one-line answer, as `rig` gives
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        for name, parts in found.items():
             pooled[name] += parts
     print("class            samples   travel (mm): 5th / 50th / 95th percentile")
     joined = {
