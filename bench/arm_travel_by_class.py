@@ -1,25 +1,26 @@
 """How far the arm has pulled at each labelled board sample, class by class.
 
-A camera under the gripper looks past the fruit at the stand the string is tied to, and
-that view recedes as the arm pulls. The simulated camera's background holds still
-(`docs/simulation.md`, "What is simplified or left out"), so this measures what such a
-cue could carry: the distribution of the arm's travel from its first pose per class, and
-how well one threshold on it alone parts no slip from successful pick. It reads the
-trial files (`/arm/state`, `/board`) and the labels `rig label` wrote; nothing else.
+A camera under the gripper looks past the fruit along the pull (on the lab rig, most
+likely at the stand the string is tied to), and that view recedes as the arm pulls.
+The simulated camera's background holds still (`docs/simulation.md`, "What is
+simplified or left out"), so this measures what such a cue could carry: the
+distribution of the arm's travel from its first pose per class, and how well one
+threshold on it alone parts no slip from successful pick. It reads the trial files
+(`/arm/state`, `/board`), each checked against its journal first, and the labels
+`rig label` wrote; nothing else.
 
     .venv/bin/python bench/arm_travel_by_class.py sessions/<session> [more sessions]
 """
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import make_reader
 
+from acquisition.reader import open_trial
 from datasets.errors import DatasetError
-from datasets.labelling import trial_files
+from datasets.labelling import trial_files, verified_trial_file
 from datasets.labels import read_labels
 from rig.errors import RigError
 from rig.samples import GRASP_STATES
@@ -32,16 +33,15 @@ def travel_by_class(session: Path) -> dict[str, list[np.ndarray]]:
         labels = read_labels(session, trial)
         if labels is None:
             raise DatasetError(f"{session}: trial {trial} has no labels; run `rig label` first")
+        verified_trial_file(session, path)  # against the journal's sha256, as `rig` does
         arm_t, poses, board_t = [], [], []
-        with open(path, "rb") as f:
-            for _, channel, message in make_reader(f).iter_messages(
-                topics=["/arm/state", "/board"]
-            ):
-                if channel.topic == "/arm/state":
-                    arm_t.append(message.log_time)
-                    poses.append(json.loads(message.data)["pose"][:3])
-                else:
-                    board_t.append(message.log_time)
+        for message in open_trial(path).messages("/arm/state", "/board"):
+            if message.topic == "/arm/state":
+                assert isinstance(message.data, dict)  # a JSON channel: decoded to a dict
+                arm_t.append(message.log_time_ns)
+                poses.append(message.data["pose"][:3])
+            else:
+                board_t.append(message.log_time_ns)
         xyz = np.asarray(poses, dtype=float)
         travel = np.interp(board_t, arm_t, np.linalg.norm(xyz - xyz[0], axis=1))
         classes = labels.classes(np.asarray(board_t, dtype=np.int64))
