@@ -282,7 +282,8 @@ def ablation_section(results: list[dict], split: str) -> tuple[str, dict]:
                 row = [cl]
                 for s in group:
                     paper = PAPER_ABLATION[s][idx][CLASSES.index(c)]
-                    values = _f1s(fits, s, kind, c)
+                    per_fit = [_f1(r, s, kind, c) for r in fits]
+                    values = [v for v in per_fit if v is not None]
                     if not values:
                         row.append(f"– ({paper})")
                         continue
@@ -290,8 +291,7 @@ def ablation_section(results: list[dict], split: str) -> tuple[str, dict]:
                     ok = abs(sim - paper) <= WITHIN
                     within += ok
                     total += 1
-                    for i, r in enumerate(fits):
-                        v = _f1(r, s, kind, c)
+                    for i, v in enumerate(per_fit):
                         within_by_fit[i] += v is not None and abs(v - paper) <= WITHIN
                     spread = f" [{min(values):.0f}–{max(values):.0f}]" if len(values) > 1 else ""
                     cell = f"{sim:.0f}{spread} ({paper})"
