@@ -2,6 +2,7 @@
 mean and range and each event count fit by fit; one fit reads as it always did."""
 
 import importlib.util
+import json
 from pathlib import Path
 
 from analysis.events import EVENTS
@@ -91,3 +92,39 @@ def test_event_counts_are_given_fit_by_fit_in_seed_order():
 
 def test_the_paper_s_table_covers_every_sensor_the_analysis_knows():
     assert set(_study().PAPER_ABLATION) == set(SENSORS)
+
+
+def _study_folder(root: Path) -> Path:
+    """A study folder with a forest ablation of the validation split and its study.json."""
+    out = root / "study"
+    (out / "ablation-val").mkdir(parents=True)
+    fit: dict = _ablation({s: 0.9 for s in SENSORS}) | {"dataset": {"splits": {}}}
+    (out / "ablation-val" / "results.json").write_text(json.dumps(fit))
+    meta = {
+        "command": "python bench/sim_study.py --out study",
+        "commit": "abc1234",
+        "date": "2026-12-25 07:00 UTC",
+        "seconds": 60.0,
+        "seeds": {"train": [1], "val": 2, "test": 3, "plant": 4, "labeller": []},
+    }
+    (out / "study.json").write_text(json.dumps(meta))
+    return out
+
+
+def test_a_study_s_page_goes_to_its_own_folder_and_the_repository_s_is_written_only_when_named(
+    tmp_path, capsys
+):
+    study = _study()
+    out = _study_folder(tmp_path)
+    assert study.main(["--out", str(out), "--report-only"]) == 0
+    page = (out / "simulation.md").read_text()
+    assert "the second half of `docs/simulation.md` in the repository" in page
+    assert f"wrote {out / 'simulation.md'}" in capsys.readouterr().out
+    # named: a page with a hand-written half keeps it, below the generated one
+    doc = tmp_path / "simulation.md"
+    doc.write_text(f"old figures\n\n{study.MARKER}\n\nthe world's model, by hand\n")
+    assert study.main(["--out", str(out), "--report-only", "--doc", str(doc)]) == 0
+    text = doc.read_text()
+    assert "old figures" not in text
+    assert text.endswith(f"{study.MARKER}\n\nthe world's model, by hand\n")
+    assert "is in the second half of this page" in text
