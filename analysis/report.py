@@ -14,6 +14,7 @@ import numpy as np
 from analysis import figures
 from analysis.combinations import BEST
 from analysis.events import EVENT_LABELS
+from analysis.paper import WITHIN_POINTS
 from analysis.sensors import BASELINE
 from analysis.settings import TIMELINE_TRIALS
 
@@ -22,7 +23,9 @@ if TYPE_CHECKING:
 from analysis.tables import (
     ABLATION_LABELS,
     MODEL_NAMES,
+    ablation_beside_paper,
     ablation_table,
+    combos_beside_paper,
     combos_table,
     events_table,
     f1_table,
@@ -225,6 +228,18 @@ def write_ablation_report(result: dict, folder: Path, data=None, n_trials: int =
     ]
     if result["missing_sensors"]:
         lines += [f"Not in this dataset: {', '.join(result['missing_sensors'])}.", ""]
+    beside, _ = ablation_beside_paper(result)
+    if beside:
+        lines += [
+            "## Beside the paper",
+            "",
+            "Each cell as `this (paper)`: the paper's F1 is its validation split's, on its "
+            f"real rig (its table 3; it gives no other split); bold within ±{WITHIN_POINTS} "
+            "points.",
+            "",
+            beside,
+            "",
+        ]
     for kind in result["models"]:
         f1 = np.array(
             [
@@ -306,6 +321,17 @@ def write_combos_report(result: dict, data, folder: Path, n_trials: int = TIMELI
         + ".",
         "",
     ]
+    beside = combos_beside_paper(result)
+    if beside:
+        lines += [
+            "## Beside the paper",
+            "",
+            "Each of the paper's combinations' events beside its counts on its real rig "
+            "(its results table), RF (LSTM) in both.",
+            "",
+            beside,
+            "",
+        ]
     for split in [s for s in ("test", "plant", "val") if s in result["splits"]]:
         lines += [f"## Per-class F1, {split} split", "", f1_table(result, split), ""]
     best = BEST if BEST in result["combinations"] else result["combinations"][-1]

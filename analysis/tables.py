@@ -6,6 +6,7 @@ the first of them and the others are left empty.
 
 from analysis import figures
 from analysis.events import EVENT_LABELS, EVENTS
+from analysis.paper import PAPER_TRIALS, WITHIN_POINTS, paper_events, paper_f1
 from analysis.sensors import BASELINE, sensor_set
 
 MODEL_NAMES = {"rf": "Random Forest", "lstm": "LSTM"}
@@ -110,6 +111,47 @@ def ablation_table(result: dict) -> str:
     return table(rows)
 
 
+def ablation_beside_paper(result: dict) -> tuple[str, dict[str, tuple[int, int]]]:
+    """Each model's ablation cells as `this (paper)`, bold within WITHIN_POINTS of the
+    paper's validation F1, and per model how many of the cells the paper gives are."""
+    classes = result["classes"]
+    sensors = [s for s in result["sensors"] if paper_f1(s, "rf", classes[0]) is not None]
+    parts, tally = [], {}
+    for kind in result["models"]:
+        within = total = 0
+        rows = [["", bold(MODEL_NAMES[kind]), "", "", ""]]
+        for block in (sensors[:4], sensors[4:]):
+            if not block:
+                continue
+            rows.append([""] + [bold(ABLATION_LABELS[s]) for s in block])
+            for c, name in zip(classes, state_names(classes), strict=True):
+                cells = []
+                for s in block:
+                    paper = paper_f1(s, kind, c)
+                    f1 = result["results"][s][kind]["per_class"].get(c, {}).get("f1")
+                    if paper is None:
+                        cells.append("–" if f1 is None else f"{100 * f1:.0f}")
+                        continue
+                    total += 1
+                    if f1 is None:
+                        cells.append(f"– ({paper})")
+                        continue
+                    close = abs(100 * f1 - paper) <= WITHIN_POINTS
+                    within += close
+                    cell = f"{100 * f1:.0f} ({paper})"
+                    cells.append(bold(cell) if close else cell)
+                rows.append([bold(name)] + cells)
+        tally[kind] = (within, total)
+        parts += [
+            table(rows),
+            "",
+            f"{MODEL_NAMES[kind]}: {within} of {total} cells within ±{WITHIN_POINTS} points "
+            "of the paper's.",
+            "",
+        ]
+    return "\n".join(parts).rstrip("\n"), tally
+
+
 def _split_info(result: dict, split: str) -> str:
     o = result["dataset"]["splits"].get(split, {}).get("outcomes", {})
     return f"{o.get('failed_grasp', 0)} Failed Grasp/{o.get('successful_pick', 0)} Successful Pick"
@@ -138,6 +180,31 @@ def combos_table(result: dict, test: str = "test", plant: str = "plant") -> str:
                     row.append(_event_cell(result["results"][k], split, ev))
             rows.append(row)
     return table(rows)
+
+
+def combos_beside_paper(result: dict, test: str = "test", plant: str = "plant") -> str:
+    """The events of each of the paper's combinations beside its counts, RF (LSTM) both."""
+    splits = [s for s in (test, plant) if s in result["splits"]]
+    keys = [k for k in result["combinations"] if paper_events(k, EVENTS[0], "test")]
+    if not keys or not splits:
+        return ""
+    head = [bold("Combination"), bold("Event")]
+    for split in splits:
+        head += [bold(f"{split}: this"), bold(f"{split}: paper")]
+    rows = [head]
+    for k in keys:
+        for ev in EVENTS:
+            row = [result["labels"][k], EVENT_LABELS[ev]]
+            for split in splits:
+                paper = paper_events(k, ev, "test" if split == test else "plant")
+                row += [_event_cell(result["results"][k], split, ev), pair(*paper or (None, None))]
+            rows.append(row)
+    counted = "; ".join(
+        f"{split}: this {_split_info(result, split)}, the paper's "
+        f"{PAPER_TRIALS['test' if split == test else 'plant']}"
+        for split in splits
+    )
+    return table(rows) + f"\n\nOut of: {counted}."
 
 
 def _event_cell(res: dict, split: str, ev: str) -> str:

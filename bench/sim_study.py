@@ -42,6 +42,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from analysis.events import EVENTS
+from analysis.paper import PAPER_ABLATION, PAPER_EVENTS, WITHIN_POINTS
 from analysis.sensors import SENSORS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,17 +52,6 @@ PLANT = ROOT / "rig" / "rigs" / "sim-plant.toml"
 CLASSES = ("no_slip", "slip", "failed_grasp", "successful_pick")
 CLASS_LABELS = ("No Slip", "Slip", "Failed Grasp", "Successful Pick")
 SENSOR_LABELS = ("IMU", "IR", "Tension", "Tactile", "COM", "Regions", "Pixel", "PCA")
-# the paper's ablation table (validation F1 %): RF, LSTM; per sensor: NS, S, FG, SP
-PAPER_ABLATION = {
-    "imu": ((96, 66, 97, 69), (97, 73, 99, 75)),
-    "ir": ((98, 83, 100, 85), (96, 85, 99, 85)),
-    "tension": ((96, 82, 100, 90), (94, 84, 100, 87)),
-    "tactile": ((96, 85, 89, 86), (94, 85, 87, 83)),
-    "camera_com": ((96, 71, 100, 82), (95, 74, 100, 89)),
-    "camera_regions": ((95, 60, 100, 63), (96, 70, 100, 76)),
-    "camera_pixels": ((93, 65, 100, 71), (95, 66, 100, 68)),
-    "camera_pca": ((94, 73, 98, 71), (93, 72, 97, 72)),
-}
 EVENT_LABELS = (
     "Missed Slips",
     "False Slips",
@@ -71,29 +61,7 @@ EVENT_LABELS = (
     "False Failed Grasp",
     "Unsustained Successful Pick",
 )
-# the paper's results table: per combination, per event, (test RF, test LSTM, plant RF,
-# plant LSTM); 50 test trials (25/25) and 30 plant trials (15/15)
-_P = {
-    "imu+ir": "4 4 3 4|0 0 0 0|0 0 1 1|3 4 3 3|0 0 0 0|0 0 0 0|1 1 14 14",
-    "imu+ir+tension": "2 2 2 2|0 0 0 0|1 1 0 0|3 3 1 2|0 0 0 0|0 0 0 0|1 1 5 4",
-    "imu+ir+tactile": "3 3 2 2|0 0 0 0|2 2 2 2|3 4 3 3|0 0 0 0|0 0 0 0|1 1 13 13",
-    "imu+ir+tension+tactile": "3 4 0 2|0 0 0 0|0 1 0 0|3 3 1 1|0 0 0 0|0 0 0 0|1 1 3 3",
-    "imu+tension+tactile": "3 3 1 2|0 0 0 0|0 1 0 0|3 3 1 2|0 0 0 0|0 0 0 0|1 1 4 4",
-    "imu+tension": "2 3 2 2|0 0 0 0|0 1 0 0|3 3 1 2|0 0 0 0|0 0 0 0|1 1 5 5",
-    "imu+tactile": "3 3 2 3|0 0 0 0|2 2 2 2|3 3 3 3|0 0 0 0|0 0 0 0|2 2 14 14",
-    "imu+ir+camera_com": "3 4 3 2|0 0 0 0|2 1 1 1|3 4 0 0|0 0 0 0|0 0 0 0|3 2 14 14",
-    "imu+camera_com": "4 3 2 3|0 0 0 0|2 2 2 1|4 4 1 1|0 0 0 0|0 0 0 0|3 2 13 13",
-    "imu+tension+camera_com": "3 4 2 2|0 0 0 0|1 1 1 1|3 3 2 2|0 0 0 0|0 0 0 0|1 1 5 4",
-    "imu+ir+tension+tactile+camera_com": "3 3 1 2|0 0 0 0|0 0 0 0|2 3 1 1|0 0 0 0|0 0 0 0|1 1 2 3",
-    "imu+tension+tactile+camera_com": "3 3 0 0|0 0 0 0|0 0 0 0|2 3 0 1|0 0 0 0|0 0 0 0|1 1 3 3",
-}
-PAPER_EVENTS = {
-    k: {
-        e: tuple(int(x) for x in cell.split()) for e, cell in zip(EVENTS, v.split("|"), strict=True)
-    }
-    for k, v in _P.items()
-}
-WITHIN = 10  # F1 points
+WITHIN = WITHIN_POINTS  # F1 points
 
 
 def run(cmd: list, log: Path) -> None:

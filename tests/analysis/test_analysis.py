@@ -28,8 +28,11 @@ from analysis import (
     sensor_set,
 )
 from analysis.ablation_study import ablation
+from analysis.events import EVENTS
+from analysis.paper import CLASSES, PAPER_EVENTS
 from analysis.report import TIMING, write_combos_report
 from analysis.sensors import columns
+from analysis.tables import ablation_beside_paper, combos_beside_paper
 from analysis.windows import fft_features, window_view
 from datasets.build import BuildConfig, build_dataset
 from datasets.labelling import label_session
@@ -271,9 +274,79 @@ def test_ablation_command_writes_the_papers_table(tmp_path, dataset_dir):
     report = (out / "report.md").read_text()
     assert "| **IMU** | **IR** | **Tension** | **Tactile** |" in report
     assert "| **COM** | **Regions** | **Pixel** | **PCA** |" in report
-    assert report.count("| **Successful Pick** |") == 2
+    assert report.count("| **Successful Pick** |") == 4  # its table, then beside the paper's
+    assert "## Beside the paper" in report
+    assert re.search(r"Random Forest: \d+ of 32 cells within ±10 points of the paper's", report)
     assert {"ablation-rf.png", "confusion-rf.png"} <= {p.name for p in out.glob("*.png")}
     assert list(out.glob("timeline-rf-*.png"))
+
+
+def test_each_ablation_cell_is_set_beside_the_paper_s_and_counted_within_ten_points():
+    def scores(*f1: float) -> dict:
+        return {"per_class": {c: {"f1": f} for c, f in zip(CLASSES, f1, strict=True)}}
+
+    result = {
+        "classes": list(CLASSES),
+        "models": ["rf", "lstm"],
+        "sensors": ["imu", "tactile", "imu+ir"],
+        "results": {
+            "imu": {"rf": scores(0.9, 0.9, 0.9, 0.9), "lstm": scores(0.7, 0.7, 0.7, 0.7)},
+            "tactile": {"rf": scores(0.94, 0.94, 0.996, 0.94), "lstm": scores(0.9, 0.9, 0.9, 0.9)},
+            "imu+ir": {"rf": scores(1, 1, 1, 1), "lstm": scores(1, 1, 1, 1)},  # not the paper's
+        },
+    }
+    text, tally = ablation_beside_paper(result)
+    rf, lstm = text.split("| **LSTM** |")
+    # the paper's forest: IMU 96 66 97 69, tactile 96 85 89 86; its LSTM: IMU 97 73 99 75,
+    # tactile 94 85 87 83
+    assert "| **No Slip** | **90 (96)** | **94 (96)** |" in rf
+    assert "| **Slip** | 90 (66) | **94 (85)** |" in rf
+    # 99.6 is 10.6 points from 89: out, though it reads 100
+    assert "| **Failed Grasp** | **90 (97)** | 100 (89) |" in rf
+    assert "| **Successful Pick** | 90 (69) | **94 (86)** |" in rf
+    assert "| **Slip** | **70 (73)** | **90 (85)** |" in lstm
+    assert "IMU/IR" not in text
+    assert tally == {"rf": (5, 8), "lstm": (6, 8)}
+    assert "Random Forest: 5 of 8 cells within ±10 points of the paper's." in rf
+    assert "LSTM: 6 of 8 cells within ±10 points of the paper's." in lstm
+
+
+def test_the_paper_s_combinations_set_their_events_beside_its_counts_on_test_and_plant():
+    counts = dict.fromkeys(EVENTS, 0)
+
+    def scored(**counts_by_split) -> dict:
+        return {s: {"events": {"counts": {**counts, **c}}} for s, c in counts_by_split.items()}
+
+    outcomes = {"trials": 6, "outcomes": {"failed_grasp": 3, "successful_pick": 3}}
+    result = {
+        "combinations": ["imu+ir", "ir+tactile"],
+        "labels": {"imu+ir": "IMU/IR", "ir+tactile": "IR/Tactile"},
+        "splits": ["val", "test", "plant"],
+        "dataset": {"splits": {"test": outcomes, "plant": outcomes}},
+        "results": {
+            "imu+ir": {
+                "rf": {
+                    "splits": scored(
+                        test={"missed_slip": 2}, plant={"unsustained_successful_pick": 9}
+                    )
+                },
+                "lstm": {"splits": scored(test={"missed_slip": 5}, plant={})},
+            },
+            "ir+tactile": {"rf": {"splits": scored(test={}, plant={})}},  # not the paper's
+        },
+    }
+    text = combos_beside_paper(result)
+    # the paper's IMU/IR: 4 (4) missed slips on test, 14 (14) unsustained picks on plant
+    assert "| IMU/IR | Missed Slips | 2 (5) | 4 (4) | 0 (0) | 3 (4) |" in text
+    assert "| IMU/IR | Unsustained Successful Pick | 0 (0) | 1 (1) | 9 (0) | 14 (14) |" in text
+    assert "IR/Tactile" not in text
+    assert text.count("| IMU/IR |") == len(EVENTS)
+    assert "test: this 3 Failed Grasp/3 Successful Pick, the paper's 50 trials" in text
+    # every combination the analysis runs as the paper's has the paper's counts
+    assert set(PAPER_EVENTS) == {c.key for c in PAPER_COMBINATIONS}
+    no_plant = combos_beside_paper(result | {"splits": ["val", "test"]})
+    assert "| IMU/IR | Missed Slips | 2 (5) | 4 (4) |\n" in no_plant
+    assert "plant: this" not in no_plant
 
 
 def test_ablation_by_folds_scores_every_sensor(data):
