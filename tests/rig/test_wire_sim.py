@@ -86,6 +86,19 @@ def test_rig_check_and_a_pick_run_use_every_real_driver(tmp_path, capsys):
     assert before > 1.0 and max(after) < 0.2  # the string went slack on release
     pose = [m.data["pose"] for m in trial.messages("/arm/state")]
     assert pose[-1][0] - pose[0][0] == pytest.approx(-180, abs=1)
+    # the world follows the arm where it was when the board sampled it: its IMUs shake as
+    # the in-process rig's do on the same trial (reading the arm when a sample came to be
+    # handled made the speed jitter up to 120 mm/s and the shaking ten times as strong)
+    assert main(["run", "--protocol", "pick", "--n", "1", "--seed", "5", "--headless"]
+                + ["--out", str(tmp_path / "in-process")]) == 0  # fmt: skip
+    capsys.readouterr()
+    in_process = open_trial(next((tmp_path / "in-process").iterdir()) / "trial-0001.mcap")
+    for imu in range(3):
+        wire_shake, twin_shake = (
+            np.std([m.data["accel"][imu][0] for m in t.messages("/board")])
+            for t in (trial, in_process)
+        )
+        assert wire_shake == pytest.approx(twin_shake, rel=0.25)
 
 
 def _specimens(seed, n):

@@ -190,6 +190,11 @@ class PtyBoard:
             if delay > 0:
                 self._stop.wait(delay)
 
+    @property
+    def booted(self) -> bool:
+        """Whether its first sketch has started, so `monotonic_ns` knows the origin."""
+        return self._origin_ns is not None
+
     def monotonic_ns(self, t_ns: int) -> int:
         """A time its source was handed (from the board's origin) on the host's monotonic clock."""
         return t_ns + self._origin()

@@ -92,8 +92,12 @@ class _DrivenSource:
             if analog is not None:  # the regulator on AO0 sets the valve's pressure
                 volts = analog[PRESSURE_PIN]
                 world.pressure_setting = volts / PRESSURE_VOLTS if valve else 1.0
-            world.advance_following(t_ns, fake.position)
-            for truth in rig.truths:  # t_ns counts from the board's origin on the host clock
+            if pty_board.booted:  # t_ns counts from the board's origin on the host clock
+                host_ns = pty_board.monotonic_ns(t_ns)
+                world.advance_following(t_ns, fake.position_at(host_ns / 1e9))
+            else:  # a frame handed over by hand, before any sketch ran: no time to read at
+                world.advance_following(t_ns, fake.position)
+            for truth in rig.truths:
                 truth.sample(pty_board.monotonic_ns(t_ns), world)
             imu, adc = self.board.raw_counts(t_ns)
             g = world.grasp

@@ -162,6 +162,18 @@ class FakeXArm:
     def position(self) -> tuple[float, float, float]:
         return self.pose[:3]
 
+    def position_at(self, t_s: float) -> tuple[float, float, float]:
+        """The TCP position (mm) at `t_s` on the monotonic clock, a moment not after now:
+        where the arm was when a sensor sampled it, rather than when the sample came to be
+        handled (a few ms later, by however long the host took, which read as a jittery
+        speed). A line that ended between then and now is read at its end."""
+        with self.controller.lock:
+            self.controller.advance(time.monotonic())
+            line = self.controller.line
+            if line is None:
+                return self.controller.rest[:3]
+            return line.pose(t_s)[:3]  # a line that starts after t_s: its start
+
     def _read(self, name: str):
         with self.controller.lock:
             self.controller.advance(time.monotonic())
