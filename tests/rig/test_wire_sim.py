@@ -18,6 +18,8 @@ from rig.config import load_rig
 from rig.errors import ConfigError
 from rig.factory import wire_simulators
 from rig.sim import draw_specimens
+from rig.sim.twins.loadcell import SimLoadCell
+from rig.sim.wire.board_source import NEWTONS_PER_COUNT, SETTLE_NS, WorldSource
 from rig.sim.wire.wire_rig import MAGNET_PIN, WIRE_SIM_STALL_TIMEOUT_S
 from rig_suite.cli import main
 
@@ -222,3 +224,21 @@ def test_a_tomato_seated_before_the_boards_first_frame_stays_on_the_magnet_until
         source(30_000_000)
         assert not sims.world.grasp.anchored
         assert sims.world.grasp.state == "successful_pick"
+
+
+def test_the_pty_board_s_load_cell_reads_what_the_in_process_twin_does():
+    # one world, sampled through the bridge counts the pty board sends and through the
+    # in-process twin: the same force, the same noise (it was 40 counts, 0.5 mN, against
+    # the twin's 20 mN, and left out the gripper's inertia)
+    source = WorldSource(seed=3, loadcell=True)
+    twin = SimLoadCell(source.world)
+    bridge, direct = [], []
+    for i in range(1, 901):
+        t_ns = SETTLE_NS + i * 6_666_667
+        _, _, count = source(t_ns)
+        assert count is not None
+        bridge.append(count * NEWTONS_PER_COUNT)
+        direct.append(twin.measure(t_ns).force_n)
+    assert np.std(bridge) == pytest.approx(0.02, rel=0.1)
+    assert np.std(bridge) == pytest.approx(np.std(direct), rel=0.1)
+    assert np.mean(bridge) == pytest.approx(np.mean(direct), abs=0.003)

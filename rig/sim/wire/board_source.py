@@ -8,15 +8,17 @@ from rig.config import RigConfig, load_rig
 from rig.sim.physics.specimen import draw_specimens
 from rig.sim.physics.world import SimWorld
 from rig.sim.twins.board import SimSensorBoard
+from rig.sim.twins.loadcell import NOISE_N, pulling_force_n
 
 # imu [3][6] (ax, ay, az, gx, gy, gz), adc (IR, tension, tactile), load-cell count or None
 RawCounts = tuple[tuple[tuple[int, ...], ...], tuple[int, int, int], int | None]
 # a source gives the raw counts of the sample captured `t_ns` after the board first booted
 Source = Callable[[int], RawCounts]
 
-# the lab rig's bridge ADC scale (rigs/lab.toml: loadcell.newtons_per_count)
+# the lab rig's bridge ADC scale (rigs/lab.toml: loadcell.newtons_per_count), and the
+# in-process load cell's noise in its counts, so that both simulators read alike
 NEWTONS_PER_COUNT = 0.0000119
-LOADCELL_NOISE_COUNTS = 40.0
+LOADCELL_NOISE_COUNTS = NOISE_N / NEWTONS_PER_COUNT
 SETTLE_NS = 2_000_000_000
 
 
@@ -53,8 +55,6 @@ class WorldSource:
         imu, adc = self.board.raw_counts(t_ns)
         count = None
         if self.loadcell:
-            grasp = self.world.grasp
-            force = grasp.friction_n if grasp is not None else 0.0
             noise = self._loadcell_rng.normal(0.0, LOADCELL_NOISE_COUNTS)
-            count = int(round(force / NEWTONS_PER_COUNT + noise))
+            count = int(round(pulling_force_n(self.world) / NEWTONS_PER_COUNT + noise))
         return tuple(tuple(int(c) for c in row) for row in imu), adc, count

@@ -32,6 +32,7 @@ from rig.sim.physics.operator import SimOperator
 from rig.sim.physics.world import SimWorld
 from rig.sim.twins.board import SimSensorBoard
 from rig.sim.twins.camera import SimCamera
+from rig.sim.twins.loadcell import pulling_force_n
 from rig.sim.wire.board_source import LOADCELL_NOISE_COUNTS, NEWTONS_PER_COUNT
 from rig.sim.wire.fake_xarm import FakeXArm
 from rig.sim.wire.fake_xarm.server import CONTROL_PORT
@@ -100,9 +101,8 @@ class _DrivenSource:
             for truth in rig.truths:
                 truth.sample(pty_board.monotonic_ns(t_ns), world)
             imu, adc = self.board.raw_counts(t_ns)
-            g = world.grasp
-            force = g.friction_n if g is not None else 0.0
-            count = round(force / NEWTONS_PER_COUNT + world.noise.normal(0, LOADCELL_NOISE_COUNTS))
+            noise = world.noise.normal(0, LOADCELL_NOISE_COUNTS)
+            count = round(pulling_force_n(world) / NEWTONS_PER_COUNT + noise)
         return tuple(tuple(int(c) for c in row) for row in imu), adc, int(count)
 
 
