@@ -32,6 +32,7 @@ from rig.sim.physics.operator import SimOperator
 from rig.sim.physics.world import SimWorld
 from rig.sim.twins.board import SimSensorBoard
 from rig.sim.twins.camera import SimCamera
+from rig.sim.twins.loadcell import pulling_force_n
 from rig.sim.wire.board_source import LOADCELL_NOISE_COUNTS, NEWTONS_PER_COUNT
 from rig.sim.wire.fake_xarm import FakeXArm
 from rig.sim.wire.fake_xarm.server import CONTROL_PORT
@@ -92,13 +93,16 @@ class _DrivenSource:
             if analog is not None:  # the regulator on AO0 sets the valve's pressure
                 volts = analog[PRESSURE_PIN]
                 world.pressure_setting = volts / PRESSURE_VOLTS if valve else 1.0
-            world.advance_following(t_ns, fake.position)
-            for truth in rig.truths:  # t_ns counts from the board's origin on the host clock
+            if pty_board.booted:  # t_ns counts from the board's origin on the host clock
+                host_ns = pty_board.monotonic_ns(t_ns)
+                world.advance_following(t_ns, fake.position_at(host_ns / 1e9))
+            else:  # a frame handed over by hand, before any sketch ran: no time to read at
+                world.advance_following(t_ns, fake.position)
+            for truth in rig.truths:
                 truth.sample(pty_board.monotonic_ns(t_ns), world)
             imu, adc = self.board.raw_counts(t_ns)
-            g = world.grasp
-            force = g.friction_n if g is not None else 0.0
-            count = round(force / NEWTONS_PER_COUNT + world.noise.normal(0, LOADCELL_NOISE_COUNTS))
+            noise = world.noise.normal(0, LOADCELL_NOISE_COUNTS)
+            count = round(pulling_force_n(world) / NEWTONS_PER_COUNT + noise)
         return tuple(tuple(int(c) for c in row) for row in imu), adc, int(count)
 
 
