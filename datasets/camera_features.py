@@ -49,7 +49,11 @@ class CameraConfig:
     """How frames become features; see the module docstring for each field."""
 
     reduce: int = 8
-    hue_ranges: tuple[tuple[int, int], ...] = ((0, 10), (170, 180))
+    # deep red through orange-red cherry tomatoes, red wrapping round 0: up to 10 left the
+    # most orange-red fruit unsegmented (hue 11-12 at its 98th percentile in the
+    # simulated study's training frames), and the blob found was clutter; 15 leaves a
+    # margin for warmer light and white balance
+    hue_ranges: tuple[tuple[int, int], ...] = ((0, 15), (170, 180))
     min_saturation: int = 100
     min_value: int = 50
     largest_blob: bool = True

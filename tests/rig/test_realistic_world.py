@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from datasets.camera_features import CameraConfig, frame_features
 from protocols import start_session
 from rig.config import RigFile, load_rig, parse_rig
 from rig.sim.physics.specimen import draw_specimens
@@ -295,6 +296,32 @@ def test_the_camera_sees_the_fruit_and_every_frame_differs():
         hsv, (170, 100, 50), (180, 255, 255)
     )
     assert 0.02 < np.count_nonzero(red) / red.size < 0.6
+
+
+def test_the_dataset_s_segmentation_finds_the_fruit_across_the_world_s_colours():
+    from rig.sim.twins.camera import SimCamera
+
+    config = _config()
+    # deep red (-4, i.e. 176), ripe red and the world's most orange-red fruit (12)
+    for hue in (-4.0, 5.0, 12.0):
+        world = _grasped(config, _tomato(config, hue=hue))
+        camera = SimCamera(world, 1280, 720)
+        frames: list = []
+        camera.connect()
+        camera.subscribe(frames.append)
+        try:
+            _run(world, 0.3)
+        finally:
+            camera.close()
+        jpeg = frames[-1].payload.jpeg
+        found, _ = frame_features(jpeg, CameraConfig())
+        wide, _ = frame_features(jpeg, CameraConfig(hue_ranges=((0, 40), (150, 180))))
+        # the fruit fills about a sixth of the view: the default range finds nearly all of
+        # what a range far wider than any tomato's finds (hue 0-10 found 1280 pixels of
+        # red clutter for the orange-red one, its centre of mass 400 px off the fruit's)
+        assert wide[2] > 0.12 * 1280 * 720
+        assert found[2] > 0.95 * wide[2], hue
+        assert abs(found[0] - wide[0]) < 5 and abs(found[1] - wide[1]) < 5, hue
 
 
 def test_the_labeller_agrees_with_the_truth_on_a_realistic_mixed_session(tmp_path):
