@@ -438,6 +438,11 @@ def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
     combos = _combos(out, args.fit_seeds)
     if not val:
         raise SystemExit(f"no forest ablation of the validation split in {out}: run the study")
+    if not (out / "study.json").exists():
+        raise SystemExit(
+            f"no study.json in {out}: the study has not finished; run it again without "
+            "--report-only and it goes on where it stopped"
+        )
     meta = json.loads((out / "study.json").read_text())
     val_text, val_tally = ablation_section(val, "val")
     kept = doc.read_text() if doc.exists() else ""
