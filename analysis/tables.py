@@ -6,7 +6,14 @@ the first of them and the others are left empty.
 
 from analysis import figures
 from analysis.events import EVENT_LABELS, EVENTS
-from analysis.paper import PAPER_TRIALS, WITHIN_POINTS, paper_events, paper_f1
+from analysis.paper import (
+    PAPER_ABLATION,
+    PAPER_EVENTS,
+    PAPER_TRIALS,
+    WITHIN_POINTS,
+    paper_events,
+    paper_f1,
+)
 from analysis.sensors import BASELINE, sensor_set
 
 MODEL_NAMES = {"rf": "Random Forest", "lstm": "LSTM"}
@@ -115,7 +122,7 @@ def ablation_beside_paper(result: dict) -> tuple[str, dict[str, tuple[int, int]]
     """Each model's ablation cells as `this (paper)`, bold within WITHIN_POINTS of the
     paper's validation F1, and per model how many of the cells the paper gives are."""
     classes = result["classes"]
-    sensors = [s for s in result["sensors"] if paper_f1(s, "rf", classes[0]) is not None]
+    sensors = [s for s in result["sensors"] if s in PAPER_ABLATION]
     parts, tally = [], {}
     for kind in result["models"]:
         within = total = 0
@@ -185,7 +192,7 @@ def combos_table(result: dict, test: str = "test", plant: str = "plant") -> str:
 def combos_beside_paper(result: dict, test: str = "test", plant: str = "plant") -> str:
     """The events of each of the paper's combinations beside its counts, RF (LSTM) both."""
     splits = [s for s in (test, plant) if s in result["splits"]]
-    keys = [k for k in result["combinations"] if paper_events(k, EVENTS[0], "test")]
+    keys = [k for k in result["combinations"] if k in PAPER_EVENTS]
     if not keys or not splits:
         return ""
     head = [bold("Combination"), bold("Event")]

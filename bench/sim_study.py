@@ -41,27 +41,16 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from analysis.events import EVENTS
-from analysis.paper import PAPER_ABLATION, PAPER_EVENTS, WITHIN_POINTS
+from analysis.events import EVENT_LABELS, EVENTS
+from analysis.figures import NAMES
+from analysis.paper import CLASSES, PAPER_EVENTS, WITHIN_POINTS, paper_f1
 from analysis.sensors import SENSORS
+from analysis.tables import ABLATION_LABELS
 
 ROOT = Path(__file__).resolve().parents[1]
 # the `rig` command of this environment, as the README runs it
 RIG = [str(Path(sys.executable).with_name("rig"))]
 PLANT = ROOT / "rig" / "rigs" / "sim-plant.toml"
-CLASSES = ("no_slip", "slip", "failed_grasp", "successful_pick")
-CLASS_LABELS = ("No Slip", "Slip", "Failed Grasp", "Successful Pick")
-SENSOR_LABELS = ("IMU", "IR", "Tension", "Tactile", "COM", "Regions", "Pixel", "PCA")
-EVENT_LABELS = (
-    "Missed Slips",
-    "False Slips",
-    "Missed Successful Pick",
-    "False Successful Pick",
-    "Missed Failed Grasp",
-    "False Failed Grasp",
-    "Unsustained Successful Pick",
-)
-WITHIN = WITHIN_POINTS  # F1 points
 
 
 def run(cmd: list, log: Path) -> None:
@@ -240,37 +229,36 @@ def ablation_section(results: list[dict], split: str) -> tuple[str, dict]:
     ]
     tally = {}
     for kind in kinds:
-        idx = 0 if kind == "rf" else 1
         fits = [r for r in results if kind in r["models"]]
         within = total = 0
         within_by_fit = [0] * len(fits)
         lines.append(f"**{'Random forest' if kind == 'rf' else 'LSTM'}**")
         lines.append("")
         for group in (SENSORS[:4], SENSORS[4:]):
-            head = [SENSOR_LABELS[SENSORS.index(s)] for s in group]
+            head = [ABLATION_LABELS[s] for s in group]
             lines.append("| | " + " | ".join(head) + " |")
             lines.append("|---" * (len(group) + 1) + "|")
-            for c, cl in zip(CLASSES, CLASS_LABELS, strict=True):
-                row = [cl]
+            for c in CLASSES:
+                row = [NAMES[c]]
                 for s in group:
-                    paper = PAPER_ABLATION[s][idx][CLASSES.index(c)]
+                    paper = paper_f1(s, kind, c)
                     per_fit = [_f1(r, s, kind, c) for r in fits]
                     values = [v for v in per_fit if v is not None]
                     if not values:
                         row.append(f"– ({paper})")
                         continue
                     sim = _mean(values)
-                    ok = abs(sim - paper) <= WITHIN
+                    ok = abs(sim - paper) <= WITHIN_POINTS
                     within += ok
                     total += 1
                     for i, v in enumerate(per_fit):
-                        within_by_fit[i] += v is not None and abs(v - paper) <= WITHIN
+                        within_by_fit[i] += v is not None and abs(v - paper) <= WITHIN_POINTS
                     spread = f" [{min(values):.0f}–{max(values):.0f}]" if len(values) > 1 else ""
                     cell = f"{sim:.0f}{spread} ({paper})"
                     row.append(f"**{cell}**" if ok else cell)
                 lines.append("| " + " | ".join(row) + " |")
             lines.append("")
-        summary = f"{within} of {total} cells within ±{WITHIN} points of the paper's"
+        summary = f"{within} of {total} cells within ±{WITHIN_POINTS} points of the paper's"
         if len(fits) > 1:
             summary += f" by the mean of {len(fits)} fits; by fit " + ", ".join(
                 str(n) for n in within_by_fit
@@ -359,7 +347,8 @@ def combos_section(results: list[dict]) -> str:
         "|---|---|---|---|---|---|",
     ]
     for k in first["combinations"]:
-        for e, el in zip(EVENTS, EVENT_LABELS, strict=True):
+        for e in EVENTS:
+            el = EVENT_LABELS[e]
             paper = PAPER_EVENTS[k][e]
             cells = []
             for split in ("test", "plant"):

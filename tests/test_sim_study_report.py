@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from analysis.events import EVENTS
+from analysis.paper import PAPER_ABLATION
 from analysis.sensors import SENSORS
 
 BENCH = Path(__file__).resolve().parents[1] / "bench" / "sim_study.py"
@@ -91,7 +92,7 @@ def test_event_counts_are_given_fit_by_fit_in_seed_order():
 
 
 def test_the_paper_s_table_covers_every_sensor_the_analysis_knows():
-    assert set(_study().PAPER_ABLATION) == set(SENSORS)
+    assert set(PAPER_ABLATION) == set(SENSORS)
 
 
 def _study_folder(root: Path) -> Path:
