@@ -8,14 +8,17 @@ combos` (the twelve combinations' events, test and plant), scores the labeller o
 further sessions (`rig label --score`), and writes docs/simulation.md with every figure
 beside the paper's.
 
-- lab: `--train-sessions` × `--trials` trials of the `mixed` protocol on the built-in
-  simulated rig (each session holds fixed-point and magnet trials, drawn from its seed
-  and recorded in its schedule; the simulated operator releases in the magnet trials),
-  one validation and one test session;
+- lab: `--train-sessions` × `--trials` trials of the `mixed-grips` protocol on the
+  built-in simulated rig (each session holds fixed-point and magnet trials, drawn from
+  its seed and recorded in its schedule; the simulated operator releases in the magnet
+  trials; a fifth of the trials close at the plant set's light grip, so that the lab set
+  has seen the gripper the plant set fails its fruit with), one validation and one test
+  session;
 - plant: `--plant-trials` trials of the `plant-mixed` protocol on
   `rig/rigs/sim-plant.toml` (fruit on its plant; two thirds of the trials at a light
   grip, so that about half the set are failed grasps, as in the paper's 15/15);
-- labeller: one more `mixed` session per `--label-seeds` seed, scored against `/sim/truth`.
+- labeller: one more `mixed-grips` session per `--label-seeds` seed, scored against
+  `/sim/truth`.
 - fits: every model once per `--fit-seeds` seed (`rig analyze --seed`); with more than
   one, a cell is the fits' mean beside their range and an event count is given fit by
   fit, because one fit is one draw (in the study of 2026-12-25 the seed alone moved a
@@ -51,6 +54,8 @@ ROOT = Path(__file__).resolve().parents[1]
 # the `rig` command of this environment, as the README runs it
 RIG = [str(Path(sys.executable).with_name("rig"))]
 PLANT = ROOT / "rig" / "rigs" / "sim-plant.toml"
+# the lab sessions' protocol: `mixed` with a fifth of its trials at the plant set's light grip
+LAB_PROTOCOL = "mixed-grips"
 
 
 def run(cmd: list, log: Path) -> None:
@@ -72,12 +77,12 @@ def sessions_in(folder: Path) -> list[Path]:
 def record(out: Path, args, log: Path) -> dict[str, list[Path]]:
     plan = []
     for i in range(args.train_sessions):
-        plan.append(("train", None, "mixed", args.trials, args.seed + 1 + i))
-    plan.append(("val", None, "mixed", args.trials, args.seed + 100))
-    plan.append(("test", None, "mixed", args.trials, args.seed + 200))
+        plan.append(("train", None, LAB_PROTOCOL, args.trials, args.seed + 1 + i))
+    plan.append(("val", None, LAB_PROTOCOL, args.trials, args.seed + 100))
+    plan.append(("test", None, LAB_PROTOCOL, args.trials, args.seed + 200))
     plan.append(("plant", PLANT, "plant-mixed", args.plant_trials, args.seed + 300))
     for seed in args.label_seeds:
-        plan.append(("labeller", None, "mixed", args.label_trials, seed))
+        plan.append(("labeller", None, LAB_PROTOCOL, args.label_trials, seed))
 
     def one(item):
         split, rig, protocol, n, seed = item
@@ -402,7 +407,8 @@ def labeller_section(lab: dict, trials: int) -> list[str]:
         "## The automatic labeller on the realistic world",
         "",
         f"`rig label --score` on {lab['trials']} trials of sessions never tuned on, measured "
-        f"on the simulator (`rig run --protocol mixed --n {trials} --seed S --headless`, then "
+        f"on the simulator (`rig run --protocol {LAB_PROTOCOL} --n {trials} --seed S --headless`, "
+        "then "
         "`rig label SESSION --score`):",
         "",
         "| seed | agreement with `/sim/truth` | slips > 100 ms found | separation / failure "

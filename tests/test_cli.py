@@ -47,7 +47,7 @@ def test_run_on_the_builtin_sim_says_so_first_and_ends_with_the_summary(tmp_path
         (
             ["--protocol", "grasp", "--n", "3"],
             "unknown protocol 'grasp'; known protocols: "
-            "mixed, pick, pick-assist, plant, plant-mixed, slip",
+            "mixed, mixed-grips, pick, pick-assist, plant, plant-mixed, slip",
         ),
         (["--protocol", "slip", "--n", "0"], "--n must be at least 1"),
         (["--protocol", "slip", "--n", "3", "--rig", "missing.toml"], "cannot read rig file"),

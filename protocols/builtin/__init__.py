@@ -2,10 +2,11 @@
 
 from protocols.builtin.assist import PICK_ASSIST, assist_trial
 from protocols.builtin.plant import PLANT, PLANT_MIXED, plant_trial
-from protocols.builtin.pulls import MIXED, PICK, SLIP, pull_trial
+from protocols.builtin.pulls import MIXED, MIXED_GRIPS, PICK, SLIP, pull_trial
 
 __all__ = [
     "MIXED",
+    "MIXED_GRIPS",
     "PICK",
     "PICK_ASSIST",
     "PLANT",

@@ -9,8 +9,13 @@ the plan is the same. `mixed` draws, per trial, which of the two the string is t
 schedule), so one session holds slips and picks: a dataset split by session is then not
 split by protocol. The console tells the person where to tie it before each trial, and
 the release fires only in the magnet's trials.
+
+`mixed-grips` is `mixed` with a fifth of its trials closing the gripper at
+`plant-mixed`'s light grip, so that a lab set recorded with it has seen every gripper
+setting a plant set recorded with `plant-mixed` uses.
 """
 
+from protocols.builtin.plant import LIGHT_GRIP
 from protocols.context import TrialContext
 from protocols.spec import TrialSpec
 
@@ -57,4 +62,24 @@ MIXED = TrialSpec(
         "seat the tomato",
         "fire the release in the magnet's trials",
     ),
+)
+
+# the share of a lab session's trials at the plant's light grip. A plant set made with
+# `plant-mixed` fails its fruit at that grip, where the empty fingers stop short of
+# each other (0.24 rad of free bend at 0.4, the fingertips meet at 0.41) and nothing
+# knocks the tension sensor's pins free, so it goes on reading about 280 counts; few
+# trials at the working pressure end that way, and forests trained on those alone
+# called every such failure a held fruit (IMU/Tension: 18 of 18 plant failures missed,
+# and 18 slips; with 34 light trials among 350 lab trials, none). A fifth keeps most
+# of the lab set at the working pressure, as the paper's.
+LAB_LIGHT_SHARE = 1 / 5
+
+MIXED_GRIPS = TrialSpec(
+    name="mixed-grips",
+    summary="mixed, a fifth of the trials at plant-mixed's light grip: a lab set for a plant set",
+    plan=pull_trial,
+    mount="mixed",
+    operator_steps=MIXED.operator_steps,
+    light_grip_share=LAB_LIGHT_SHARE,
+    light_grip_fraction=LIGHT_GRIP,
 )

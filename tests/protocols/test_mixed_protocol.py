@@ -6,12 +6,16 @@ split by session is not split by protocol.
 
 import dataclasses
 import json
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from acquisition import open_session, open_trial
+from datasets.trialdata import read_trial
 from protocols import plan_session, start_session
 from protocols.builtin import pull_trial
+from protocols.builtin.plant import LIGHT_GRIP
 from protocols.context import TrialContext
 from rig.config import RigFile, read_rig
 from rig.errors import ConfigError
@@ -100,3 +104,37 @@ def test_a_world_mount_that_would_override_the_drawn_one_is_refused(mount):
     with pytest.raises(ConfigError, match='mount = "protocol"'):
         plan_session("mixed", 4, rig=rig, seed=1)
     plan_session("slip", 4, rig=rig, seed=1)  # a single-mount protocol still takes it
+
+
+def test_mixed_grips_closes_a_fifth_of_its_trials_at_the_plant_s_light_grip(tmp_path):
+    grips = plan_session("mixed-grips", 10, seed=5)
+    mixed = plan_session("mixed", 10, seed=5)
+    # the same pulls, fruit and mounts as `mixed`; the grips on a stream of their own
+    assert [(t.pull, t.specimen, t.mount) for t in grips.trials] == [
+        (t.pull, t.specimen, t.mount) for t in mixed.trials
+    ]
+    assert sorted(t.grip for t in grips.trials) == [LIGHT_GRIP] * 2 + [1.0] * 8
+    assert [t.grip for t in mixed.trials] == [None] * 10
+
+    # seed 1: trial 3 on the fixed point at the working pressure, trial 4 there at 0.4
+    run = start_session("mixed-grips", 5, seed=1, out=tmp_path)
+    results = run.run()
+    planned = [(t.mount, t.grip_fraction) for t in run.session.record.schedule]
+    assert planned[2:4] == [("fixed_point", 1.0), ("fixed_point", LIGHT_GRIP)]
+    tail = {}
+    for r, (_, grip) in zip(results, planned, strict=True):
+        path = Path(run.session.path) / r.file
+        events = [m.data for m in open_trial(path).messages("/events")]
+        closed = [e for e in events if e["kind"] == "gripper_closed"]
+        assert closed[0]["detail"]["grip_fraction"] == grip
+        tension = read_trial(path).board["tension"]
+        # from a second after the pull's peak to the end of the recording
+        after = tension[int(np.argmax(tension)) + 150 :]
+        tail[r.index] = (r.result, float(np.median(after)), float(np.mean(after > 200)))
+    # why the lab set needs them: both lose the fruit, but at the light grip the empty
+    # fingers stop short of each other, nothing knocks the tension sensor's pins free and
+    # it goes on reading a load (most of the rest of the trial, here until the pull's
+    # end); at the working pressure the fingertips meet and it reads nothing
+    assert tail[3][0] == tail[4][0] == "failed_grasp"
+    assert tail[3][1] < 10 and tail[3][2] == 0.0, tail
+    assert tail[4][1] > 200 and tail[4][2] > 0.6, tail
