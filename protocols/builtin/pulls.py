@@ -15,6 +15,8 @@ the release fires only in the magnet's trials.
 setting a plant set recorded with `plant-mixed` uses.
 """
 
+import dataclasses
+
 from protocols.builtin.plant import LIGHT_GRIP
 from protocols.context import TrialContext
 from protocols.spec import TrialSpec
@@ -74,12 +76,10 @@ MIXED = TrialSpec(
 # of the lab set at the working pressure, as the paper's.
 LAB_LIGHT_SHARE = 1 / 5
 
-MIXED_GRIPS = TrialSpec(
+MIXED_GRIPS = dataclasses.replace(
+    MIXED,
     name="mixed-grips",
     summary="mixed, a fifth of the trials at plant-mixed's light grip: a lab set for a plant set",
-    plan=pull_trial,
-    mount="mixed",
-    operator_steps=MIXED.operator_steps,
     light_grip_share=LAB_LIGHT_SHARE,
     light_grip_fraction=LIGHT_GRIP,
 )
