@@ -382,6 +382,15 @@ def _split_line(result: dict, split: str) -> str:
     return f"{info.get('trials', 0)} trials ({outcomes})"
 
 
+def _protocol_of(lab: dict) -> str:
+    """The protocol the labeller's sessions were recorded with (their session.json), so
+    that a study recorded before LAB_PROTOCOL changed is described as it was made;
+    LAB_PROTOCOL where they are not where the study left them."""
+    files = [Path(s) / "session.json" for s in lab["sessions"]]
+    names = {json.loads(f.read_text())["protocol"] for f in files if f.exists()}
+    return names.pop() if len(names) == 1 else LAB_PROTOCOL
+
+
 def labeller_section(lab: dict, trials: int) -> list[str]:
     """The labeller's scores against `/sim/truth`, per session and pooled, with targets."""
 
@@ -407,9 +416,8 @@ def labeller_section(lab: dict, trials: int) -> list[str]:
         "## The automatic labeller on the realistic world",
         "",
         f"`rig label --score` on {lab['trials']} trials of sessions never tuned on, measured "
-        f"on the simulator (`rig run --protocol {LAB_PROTOCOL} --n {trials} --seed S --headless`, "
-        "then "
-        "`rig label SESSION --score`):",
+        f"on the simulator (`rig run --protocol {_protocol_of(lab)} --n {trials} --seed S "
+        "--headless`, then `rig label SESSION --score`):",
         "",
         "| seed | agreement with `/sim/truth` | slips > 100 ms found | separation / failure "
         "error, median | outcomes wrong |",
