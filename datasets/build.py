@@ -35,6 +35,9 @@ from rig.samples import GRASP_STATES
 FORMAT = "rig-dataset/1"
 MANIFEST = "manifest.json"
 SKIP_HINT = "leave them out with skip_bad (the manifest then lists each and why)"
+# the end states a split's `per_outcome` quota takes: the paper's test set is 25 failed
+# grasps and 25 successful picks, its plant set 15 and 15, none held to the end
+QUOTA_OUTCOMES = ("failed_grasp", "successful_pick")
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,10 @@ class BuildConfig:
     not_features: tuple[str, ...] = ("loadcell_counts",)
     compression: Literal["zstd", "snappy", "gzip", "brotli", "lz4", "none"] = "zstd"
     workers: int = 2
+    # (split, n) for splits given by session: of each, the first n trials that end in a
+    # failed grasp and the first n that end in a successful pick, in the order the
+    # sessions were given and then by trial number; its other trials are left out
+    per_outcome: tuple[tuple[str, int], ...] = ()
 
     def as_dict(self, split_mode: str) -> dict:
         d: dict[str, Any] = {
@@ -61,6 +68,8 @@ class BuildConfig:
         }
         if split_mode == "by_trial":
             d["split"].update(seed=self.seed, fractions=list(self.fractions), stratify="outcome")
+        if self.per_outcome:
+            d["split"]["per_outcome"] = dict(self.per_outcome)
         return d
 
 
@@ -107,6 +116,7 @@ def build_dataset(
         check_fractions(cfg.fractions)
         session_split = {Path(p).resolve(): "" for p in sessions}
 
+    quotas = _check_quotas(cfg.per_outcome, by_session)
     sources, excluded, found = _sources(session_split)
     if mode == "by_trial":
         split_of = by_trial(
@@ -118,6 +128,8 @@ def build_dataset(
         raise BadInputError([f"{e['trial_name']}: {e['reason']}" for e in excluded], SKIP_HINT)
     if mode == "by_trial":
         _refuse_empty_splits(split_of, cfg.fractions)
+    # refused before the trials are read, where even every trial would not be enough
+    _take_per_outcome(sources, split_of, quotas, list(session_split))
     for line in found:  # said once the inputs are known to be usable
         log(line)
 
@@ -131,6 +143,13 @@ def build_dataset(
     for e in excluded:
         log(f"left out {e['trial_name']}: {e['reason']}")
     used = [s for s in sources if s.trial_id in tables]
+    used, unselected = _take_per_outcome(used, split_of, quotas, list(session_split))
+    for split, n in quotas.items():
+        left = sum(1 for e in unselected if e["split"] == split)
+        log(
+            f"{split}: the first {n} failed grasps and {n} successful picks; "
+            f"{left} other trial(s) left out (the manifest's `unselected`)"
+        )
     columns = _common_columns(used, tables)
     train = [s for s in used if split_of[s.trial_id] == "train"]
     if not train:
@@ -162,10 +181,68 @@ def build_dataset(
         "tables": tables_meta,
         "sources": [_source_entry(s, split_of[s.trial_id], tables[s.trial_id]) for s in used],
         "excluded": excluded,
+        "unselected": unselected,
     }
     text = json.dumps(manifest, indent=1, allow_nan=False) + "\n"
     (out / MANIFEST).write_text(text)
     return manifest
+
+
+def _check_quotas(per_outcome, by_session) -> dict[str, int]:
+    """`per_outcome` as a dict, refused where it cannot apply."""
+    quotas: dict[str, int] = {}
+    for split, n in per_outcome:
+        if not by_session:
+            raise DatasetError(
+                "per_outcome takes trials from sessions given by split (--train, --val, "
+                "--test, --plant); a split by trial is stratified by outcome already"
+            )
+        if not by_session.get(split):
+            given = ", ".join(k for k, v in by_session.items() if v)
+            raise DatasetError(
+                f"per_outcome names the {split} split, which is given no session (given: {given})"
+            )
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise DatasetError(f"per_outcome {split}={n!r}: give a whole number of 1 or more")
+        quotas[split] = n
+    return quotas
+
+
+def _take_per_outcome(sources, split_of, quotas, sessions) -> tuple[list, list[dict]]:
+    """The sources less the trials each quota leaves out, and an entry for each of those.
+
+    Of a split with a quota of n, the first n trials that end in each of QUOTA_OUTCOMES
+    are kept, taking the sessions in the order given and each by trial number; a split
+    with fewer than n of one of them is refused, saying what to record.
+    """
+    rank = {path: i for i, path in enumerate(sessions)}
+    left_out: list[dict] = []
+    for split, n in quotas.items():
+        members = sorted(
+            (s for s in sources if split_of[s.trial_id] == split),
+            key=lambda s: (rank[s.session_dir.resolve()], s.trial),
+        )
+        taken: Counter = Counter()
+        for s in members:
+            outcome = _labels(s).outcome
+            if outcome in QUOTA_OUTCOMES and taken[outcome] < n:
+                taken[outcome] += 1
+                continue
+            why = "held to the end" if outcome not in QUOTA_OUTCOMES else f"past the first {n}"
+            left_out.append(
+                {**_exclusion(s, f"{outcome}, {why}: per_outcome {split}={n}"), "split": split}
+            )
+        short = [o for o in QUOTA_OUTCOMES if taken[o] < n]
+        if short:
+            held = ", ".join(f"{taken[o]} {o}" for o in QUOTA_OUTCOMES)
+            raise DatasetError(
+                f"the {split} split's usable trials end in {held}; per_outcome {split}={n} "
+                f"needs {n} of each: record another session and give it for {split} too, "
+                "or ask for fewer"
+            )
+    left = {e["trial_id"] for e in left_out}
+    left_out.sort(key=lambda e: e["trial_id"])
+    return [s for s in sources if s.trial_id not in left], left_out
 
 
 def _refuse_empty_splits(split_of: dict[str, str], fractions) -> None:

@@ -49,6 +49,14 @@ def _arguments(dataset: argparse.ArgumentParser) -> None:
         help=f"split fractions by trial ({fractions})",
     )
     dataset.add_argument(
+        "--per-outcome",
+        action="append",
+        metavar="SPLIT=N",
+        help="of a split given by session, only the first N trials ending in a failed grasp "
+        "and the first N ending in a successful pick (the paper's sets: test=25, plant=15); "
+        "its other trials are left out and listed in the manifest (repeatable)",
+    )
+    dataset.add_argument(
         "--skip-bad",
         action="store_true",
         help="leave out trials that cannot be used (listed in the manifest) instead of refusing",
@@ -76,6 +84,11 @@ def _dataset_command(args: argparse.Namespace, console: Console) -> int:
         raise ConfigError(
             "give sessions either positionally (split by trial, --seed) or with "
             "--train/--val/--test/--plant (split by session), not both"
+        )
+    if config.per_outcome and not by_session:
+        raise ConfigError(
+            "--per-outcome takes trials from sessions given by split: use "
+            "--train/--val/--test/--plant SESSION... (a split by trial is stratified by outcome)"
         )
     if (args.seed is not None or args.fractions) and by_session:
         raise ConfigError("--seed and --fractions split by trial; they do not go with --train")
@@ -162,6 +175,7 @@ def build_config(args):
                 seed=int(split.get("seed", config.seed)),
                 fractions=tuple(float(f) for f in split.get("fractions", config.fractions)),
                 not_features=tuple(data.get("not_features", config.not_features)),
+                per_outcome=_quotas_from_table(split.get("per_outcome", {}), args.config),
             )
         except (TypeError, ValueError) as e:
             raise ConfigError(f"{args.config}: a setting has the wrong type ({e})") from None
@@ -171,11 +185,35 @@ def build_config(args):
         raise ConfigError(f"the split seed is a whole number of 0 or more, not {config.seed}")
     if args.fractions:
         config = replace(config, fractions=tuple(args.fractions))
+    if args.per_outcome:
+        given = dict(config.per_outcome)
+        given.update(_quota_option(item) for item in args.per_outcome)
+        config = replace(config, per_outcome=tuple(given.items()))
     if args.workers is not None:
         if args.workers < 1:
             raise ConfigError("--workers must be at least 1")
         config = replace(config, workers=args.workers)
     return config
+
+
+def _quota_option(item: str) -> tuple[str, int]:
+    """`--per-outcome SPLIT=N` as (split, n)."""
+    split, sep, n = item.partition("=")
+    if not sep or not n.strip().isdigit() or int(n) < 1:
+        raise ConfigError(
+            f"--per-outcome {item}: give SPLIT=N with N a whole number of 1 or more "
+            "(e.g. --per-outcome plant=15)"
+        )
+    return split.strip(), int(n)
+
+
+def _quotas_from_table(table, source) -> tuple[tuple[str, int], ...]:
+    """[split] per_outcome = {plant = 15} of a config file as (split, n) pairs."""
+    if not isinstance(table, dict) or not all(
+        isinstance(n, int) and not isinstance(n, bool) for n in table.values()
+    ):
+        raise ConfigError(f"{source} [split] per_outcome: give a table of split = N")
+    return tuple(table.items())
 
 
 DATASET = Command(

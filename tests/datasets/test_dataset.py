@@ -356,3 +356,76 @@ def test_a_plant_set_comes_whole_by_session_and_loads_with_the_rest(tmp_path, sl
     assert set(ds["plant"]["session"]) == {pick.name}
     assert ds.manifest["splits"]["plant"]["trials"] == 4
     assert list(datasets.load(out, splits=["train"]).frames) == ["train"]
+
+
+@pytest.fixture(scope="module")
+def mixed(tmp_path_factory):
+    return session(tmp_path_factory.getbasetemp(), "mixed")
+
+
+def test_per_outcome_keeps_the_first_n_of_each_end_and_lists_the_rest(tmp_path, slip, pick, mixed):
+    # the paper's plant set is 15 failed grasps and 15 picks, picked from what was recorded
+    outcomes = {s: [read_labels(s, t).outcome for t in range(1, 5)] for s in (pick, mixed)}
+    assert outcomes[pick] == ["successful_pick"] * 4
+    assert sorted(outcomes[mixed]) == ["failed_grasp"] * 2 + ["successful_pick"] * 2
+    out = tmp_path / "balanced"
+    args = ["dataset", "build", "--train", str(slip), "--plant", str(pick), str(mixed)]
+    assert main([*args, "--per-outcome", "plant=2", "--out", str(out), "--workers", "1"]) == 0
+    m = datasets.load(out).manifest
+    kept = {(s["session"], s["trial"]) for s in m["sources"] if s["split"] == "plant"}
+    failures = [t for t in range(1, 5) if outcomes[mixed][t - 1] == "failed_grasp"]
+    # picks from the session given first, failures from the only one that has them
+    assert kept == {(pick.name, 1), (pick.name, 2)} | {(mixed.name, t) for t in failures}
+    assert m["splits"]["plant"]["outcomes"] == {"failed_grasp": 2, "successful_pick": 2}
+    left = {(e["session"], e["trial"]): e["reason"] for e in m["unselected"]}
+    assert len(left) == 4 and "past the first 2: per_outcome plant=2" in left[(pick.name, 3)]
+    assert m["config"]["split"]["per_outcome"] == {"plant": 2}
+    assert m["splits"]["train"]["trials"] == 4  # a split without a quota keeps every trial
+    assert not m["excluded"]
+
+
+def test_per_outcome_refuses_a_short_split_before_reading_a_trial(tmp_path, slip, mixed, capsys):
+    args = ["dataset", "build", "--train", str(slip), "--plant", str(mixed), "--out"]
+    assert main([*args, str(tmp_path / "o"), "--per-outcome", "plant=3"]) == 2
+    out = capsys.readouterr().out
+    assert "end in 2 failed_grasp, 2 successful_pick; per_outcome plant=3 needs 3 of each" in out
+    assert "record another session" in out and "read " not in out
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--per-outcome", "plant"], "give SPLIT=N with N a whole number"),
+        (["--per-outcome", "plant=0"], "give SPLIT=N with N a whole number"),
+        (["--per-outcome", "val=5"], "names the val split, which is given no session"),
+        (["--per-outcome", "holdout=5"], "names the holdout split"),
+    ],
+)
+def test_a_bad_per_outcome_says_what_to_give(tmp_path, slip, pick, capsys, extra, message):
+    args = ["dataset", "build", "--train", str(slip), "--plant", str(pick)]
+    assert main([*args, "--out", str(tmp_path / "o"), *extra]) == 2
+    out = capsys.readouterr().out.strip()
+    assert message in out and len(out.splitlines()) == 1
+
+
+def test_per_outcome_does_not_go_with_a_split_by_trial(tmp_path, slip, capsys):
+    assert (
+        main(
+            ["dataset", "build", str(slip), "--out", str(tmp_path / "o"), "--per-outcome", "test=1"]
+        )
+        == 2
+    )
+    assert "--per-outcome takes trials from sessions given by split" in capsys.readouterr().out
+
+
+def test_per_outcome_can_come_from_the_config_file(tmp_path, slip, mixed):
+    config = tmp_path / "build.toml"
+    config.write_text("[split]\nper_outcome = {plant = 1}\n")
+    out = tmp_path / "cfg"
+    args = ["dataset", "build", "--train", str(slip), "--plant", str(mixed), "--out", str(out)]
+    assert main([*args, "--config", str(config), "--workers", "1"]) == 0
+    m = datasets.load(out).manifest
+    assert m["splits"]["plant"]["outcomes"] == {"failed_grasp": 1, "successful_pick": 1}
+    config.write_text('[split]\nper_outcome = {plant = "all"}\n')
+    assert main([*args, "--config", str(config), "--overwrite"]) == 2
