@@ -12,11 +12,14 @@ beside the paper's.
   built-in simulated rig (each session holds fixed-point and magnet trials, drawn from
   its seed and recorded in its schedule; the simulated operator releases in the magnet
   trials; a fifth of the trials close at the plant set's light grip, so that the lab set
-  has seen the gripper the plant set fails its fruit with), one validation and one test
-  session;
+  has seen the gripper the plant set fails its fruit with), one validation session and
+  one test session of `--test-trials` trials, of which the dataset takes the first
+  `--test-per-outcome` failed grasps and as many successful picks (the paper's test set:
+  25 and 25; `rig dataset build --per-outcome test=25`);
 - plant: `--plant-trials` trials of the `plant-mixed` protocol on
   `rig/rigs/sim-plant.toml` (fruit on its plant; two thirds of the trials at a light
-  grip, so that about half the set are failed grasps, as in the paper's 15/15);
+  grip, so that failed grasps and picks both come), of which the dataset takes the first
+  `--plant-per-outcome` of each (the paper's 15 and 15) as it takes the test set's;
 - labeller: one more `mixed-grips` session per `--label-seeds` seed, scored against
   `/sim/truth`.
 - fits: every model once per `--fit-seeds` seed (`rig analyze --seed`); with more than
@@ -41,6 +44,7 @@ import os
 import subprocess
 import sys
 import time
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -79,7 +83,7 @@ def record(out: Path, args, log: Path) -> dict[str, list[Path]]:
     for i in range(args.train_sessions):
         plan.append(("train", None, LAB_PROTOCOL, args.trials, args.seed + 1 + i))
     plan.append(("val", None, LAB_PROTOCOL, args.trials, args.seed + 100))
-    plan.append(("test", None, LAB_PROTOCOL, args.trials, args.seed + 200))
+    plan.append(("test", None, LAB_PROTOCOL, args.test_trials, args.seed + 200))
     plan.append(("plant", PLANT, "plant-mixed", args.plant_trials, args.seed + 300))
     for seed in args.label_seeds:
         plan.append(("labeller", None, LAB_PROTOCOL, args.label_trials, seed))
@@ -141,12 +145,17 @@ def score_labeller(splits, out: Path) -> dict:
     return result
 
 
-def build(splits, out: Path, log: Path) -> Path:
+def build(splits, out: Path, args, log: Path) -> Path:
     data = out / "data"
     if not (data / "manifest.json").exists():
         cmd = [*RIG, "dataset", "build", "--out", data]
         for split in ("train", "val", "test", "plant"):
             cmd += [f"--{split}", *splits[split]]
+        # balanced as the paper's sets were: its test set 25 failed grasps and 25 picks,
+        # its plant set 15 and 15, out of what was recorded
+        for split, n in (("test", args.test_per_outcome), ("plant", args.plant_per_outcome)):
+            if n:
+                cmd += ["--per-outcome", f"{split}={n}"]
         run(cmd, log)
     return data
 
@@ -435,6 +444,24 @@ def labeller_section(lab: dict, trials: int) -> list[str]:
     return lines
 
 
+def _selection_line(data: Path) -> str:
+    """What `--per-outcome` took, from the dataset's manifest ('' where nothing was)."""
+    manifest = data / "manifest.json"
+    if not manifest.exists():
+        return ""
+    m = json.loads(manifest.read_text())
+    quotas = m["config"]["split"].get("per_outcome", {})
+    if not quotas:
+        return ""
+    left = Counter(e["split"] for e in m.get("unselected", []))
+    taken = "; ".join(
+        f"{split}: the first {n} failed grasps and {n} successful picks of "
+        f"{m['splits'][split]['trials'] + left[split]} recorded trials"
+        for split, n in quotas.items()
+    )
+    return f" (`rig dataset build --per-outcome`, as the paper's sets were balanced: {taken})"
+
+
 def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
     val = _merged(out, "val", args.fit_seeds)
     test = _merged(out, "test", args.fit_seeds)
@@ -468,7 +495,7 @@ def report(out: Path, doc: Path, args, labeller: dict | None) -> None:
         "plant and labeller seeds were never used to tune",
         f"- dataset `{out / 'data'}`: {_split_line(val[0], 'train')} train, "
         f"{_split_line(val[0], 'val')} val, {_split_line(val[0], 'test')} test, "
-        f"{_split_line(val[0], 'plant')} plant; split by session",
+        f"{_split_line(val[0], 'plant')} plant; split by session" + _selection_line(out / "data"),
         "- the pipeline: `rig label` → `rig dataset build --train … --val … --test … --plant …` "
         "→ `rig analyze ablation --split val|test` → `rig analyze combos`",
         f"- fits: every model with `rig analyze … --seed S` for S in "
@@ -530,7 +557,22 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=7000, help="base of the study's seeds")
     p.add_argument("--train-sessions", type=int, default=5)
     p.add_argument("--trials", type=int, default=50, help="trials per lab session")
-    p.add_argument("--plant-trials", type=int, default=30)
+    # enough that the quotas below are met (about half of the lab trials and two fifths of
+    # the plant trials end in a pick); a shortfall stops the build, saying so
+    p.add_argument("--test-trials", type=int, default=70, help="trials of the test session")
+    p.add_argument(
+        "--test-per-outcome",
+        type=int,
+        default=25,
+        help="failed grasps and picks the test split takes (0: every trial; default 25)",
+    )
+    p.add_argument("--plant-trials", type=int, default=60)
+    p.add_argument(
+        "--plant-per-outcome",
+        type=int,
+        default=15,
+        help="failed grasps and picks the plant split takes (0: every trial; default 15)",
+    )
     # never tuned on (the labeller was tuned on 9201 and 9202)
     p.add_argument("--label-seeds", type=int, nargs="*", default=[9100, 9500, 9501])
     p.add_argument("--label-trials", type=int, default=20)
@@ -567,7 +609,7 @@ def main(argv=None) -> int:
     if not args.report_only:
         label(splits, log)
         labeller = score_labeller(splits, out)
-        data = build(splits, out, log)
+        data = build(splits, out, args, log)
         analyze(data, out, args, log)
         commit = subprocess.run(
             ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True

@@ -129,3 +129,18 @@ def test_a_study_s_page_goes_to_its_own_folder_and_the_repository_s_is_written_o
     assert "old figures" not in text
     assert text.endswith(f"{study.MARKER}\n\nthe world's model, by hand\n")
     assert "is in the second half of this page" in text
+
+
+def test_the_page_says_which_trials_the_balanced_splits_took(tmp_path):
+    study = _study()
+    out = _study_folder(tmp_path)
+    (out / "data").mkdir()
+    manifest = {
+        "config": {"split": {"mode": "by_session", "per_outcome": {"plant": 15}}},
+        "splits": {"plant": {"trials": 30}},
+        "unselected": [{"split": "plant"}] * 28,
+    }
+    (out / "data" / "manifest.json").write_text(json.dumps(manifest))
+    assert study.main(["--out", str(out), "--report-only"]) == 0
+    page = (out / "simulation.md").read_text()
+    assert "plant: the first 15 failed grasps and 15 successful picks of 58 recorded" in page
