@@ -24,16 +24,24 @@ def _arguments(dataset: argparse.ArgumentParser) -> None:
     dataset.add_argument("action", choices=["build"], help="what to do")
     dataset.add_argument("sessions", nargs="*", type=Path, metavar="SESSION")
     dataset.add_argument("--out", type=Path, required=True, help="new folder for the dataset")
+    # "extend": `--train A --train B` is A and B; with argparse's default the last one
+    # given would replace the first, and a split would silently lose its sessions
     for split in ("train", "val", "test"):
         dataset.add_argument(
-            f"--{split}", nargs="+", type=Path, metavar="SESSION", help=f"sessions for {split}"
+            f"--{split}",
+            nargs="+",
+            action="extend",
+            type=Path,
+            metavar="SESSION",
+            help=f"sessions for {split} (repeatable)",
         )
     dataset.add_argument(
         "--plant",
         nargs="+",
+        action="extend",
         type=Path,
         metavar="SESSION",
-        help="sessions of real-plant trials: a fourth set, by session only",
+        help="sessions of real-plant trials: a fourth set, by session only (repeatable)",
     )
     add_config_options(
         dataset,

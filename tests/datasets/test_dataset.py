@@ -77,6 +77,17 @@ def test_split_by_session_keeps_each_session_whole(tmp_path, slip, pick):
     assert ds.manifest["config"]["split"]["mode"] == "by_session"
 
 
+def test_a_split_option_given_twice_takes_the_sessions_of_both(tmp_path, slip, pick, mixed):
+    # argparse's default for a repeated option keeps only the last: the training split
+    # would silently have lost the slip session
+    out = tmp_path / "repeated"
+    args = ["dataset", "build", "--train", str(slip), "--train", str(pick)]
+    assert main([*args, "--test", str(mixed), "--out", str(out), "--workers", "1"]) == 0
+    ds = datasets.load(out)
+    assert set(ds["train"]["session"]) == {slip.name, pick.name}
+    assert set(ds["test"]["session"]) == {mixed.name}
+
+
 def test_feature_columns_are_what_the_manifest_says_in_its_units(built):
     features = built.manifest["features"]
     names = [f["name"] for f in features]
