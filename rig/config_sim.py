@@ -93,6 +93,10 @@ class GraspConfig(Section):
     # off the string's line (estimate: the stand's mount places the fruit to within a
     # millimetre; the calyx by eye, tens of degrees)
     seat_offset_mm: Range = (-0.4, 0.4)
+    # and across the fingers' faces, up or down from their centre line (mm): the fingers
+    # centre the fruit in the plane they close in, not along their width, and the
+    # operator sets its height by eye (estimate: "well positioned", to a millimetre or two)
+    seat_height_mm: Range = (-1.5, 1.5)
     calyx_misalignment_deg: Range = (-40.0, 40.0)
     # settling as the pads conform when pressure comes on: towards the palm (mm), and
     # how fast (s); the interface does not slide

@@ -498,3 +498,34 @@ def test_a_trial_opens_on_a_settled_exposure_and_balance_whatever_the_last_one_s
         stand.append(cv2.cvtColor(img, cv2.COLOR_BGR2YCrCb)[20:120, 560:720].mean(axis=(0, 1)))
     spread = np.ptp(np.array(stand), axis=0)
     assert np.all(spread < 0.5), f"luma, Cr, Cb of the stand at each trial's opening: {stand}"
+
+
+def test_a_fruit_seated_off_the_fingers_centre_line_moves_in_the_view_and_on_the_tactile():
+    from rig.sim.twins.camera import SimCamera
+
+    config = _config()
+    tactile, com_row = {}, {}
+    for height in (-1.5, 0.0, 1.5):
+        # the same fruit on the fingers' centre line, or a millimetre and a half above or
+        # below it: the tactile FSR sits on the centre line, the camera 11 mm below it
+        world = _grasped(config, _tomato(config, seat_height_mm=height, hue=5.0))
+        board = SimSensorBoard(world)
+        camera = SimCamera(world, 1280, 720)
+        frames: list = []
+        camera.connect()
+        camera.subscribe(frames.append)
+        try:
+            counts = _run(world, 0.3, lambda w, b=board: b.raw_counts(w.t_ns)[1][2])
+        finally:
+            camera.close()
+        tactile[height] = float(np.median(counts[-100:]))
+        com_row[height] = frame_features(frames[-1].payload.jpeg, CameraConfig())[0][1]
+    # 620 px of focal length at 720 rows, the fruit 42 mm ahead: 14.8 px per mm, up is -y
+    # 620 px of focal length at 720 rows, the fruit 42 mm ahead: 14.8 px per mm by the
+    # pinhole (22 px for 1.5 mm), less where the fingers and the frame's edge cut the blob
+    assert 12.0 < com_row[-1.5] - com_row[0.0] < 24.0
+    assert 12.0 < com_row[0.0] - com_row[1.5] < 24.0
+    # the contact patch moves off the 5 mm sensor either way, a little: it spreads over
+    # 4-5 mm, and the divider's counts flatten towards the top of their range
+    assert tactile[1.5] < tactile[0.0] - 5 and tactile[-1.5] < tactile[0.0] - 5
+    assert min(tactile[1.5], tactile[-1.5]) > 0.9 * tactile[0.0]

@@ -53,6 +53,7 @@ class FruitInGrasp:
         self.touch_pressure = min(blocked / f.free_bend_rad, 0.95)
         # the fruit's place along the fingers, from the nominal seat (+ towards the tips)
         self.seat_mm = tomato.seat_offset_mm
+        self.height_mm = tomato.seat_height_mm  # above the fingers' centre line
         self.x = 0.0  # fruit centre from its seat (mm): pad shear + interface slide + settle
         self.v = 0.0
         self.u_mm = 0.0  # interface slide: the truth's displacement
@@ -76,11 +77,13 @@ class FruitInGrasp:
         gx, gy, gz = (float(c) for c in gripper_mm)
         # the string's anchor (or the truss) ahead and a little above, as on the stand
         string_length = 60.0
-        anchor = (gx + string_length, gy, gz + 8.0)
+        # (the stand holds the fruit: the anchor is where it is, whatever its height in
+        # the fingers)
+        anchor = (gx + string_length, gy, gz + self.height_mm + 8.0)
         self.psi = math.atan2(8.0, string_length - self.r) + math.radians(
             tomato.calyx_misalignment_deg
         )
-        cx, cy, cz = self._calyx((gx + self.seat_mm, gy, gz))
+        cx, cy, cz = self._calyx((gx + self.seat_mm, gy, gz + self.height_mm))
         rest = math.dist(anchor, (cx, cy, cz))
         self.truss: Truss | None = None
         if mount == "plant":
@@ -108,7 +111,11 @@ class FruitInGrasp:
         if self.free_pos is not None:
             x, y, z = self.free_pos
             return (x, y, z)
-        return (gripper_mm[0] + self.contact_pos_mm, gripper_mm[1], gripper_mm[2])
+        return (
+            gripper_mm[0] + self.contact_pos_mm,
+            gripper_mm[1],
+            gripper_mm[2] + self.height_mm,
+        )
 
     def _calyx(self, centre) -> tuple[float, float, float]:
         return (
@@ -180,7 +187,7 @@ class FruitInGrasp:
             self._fly(self.free_pos, dt, t_ns)
             return
         sp = self.specimen
-        centre = (gripper_mm[0] + self.contact_pos_mm, gripper_mm[1], gripper_mm[2])
+        centre = self.world_position(gripper_mm)
         fx, _, fz = self._pull(centre, dt, t_ns)
         self.lift_n = fz
 
@@ -285,7 +292,7 @@ class FruitInGrasp:
         self.in_grasp = False
         self.normal_n = self.friction_n = 0.0
         self.u_speed_mm_s = 0.0
-        self.free_pos = [gripper_mm[0] + self.contact_pos_mm, gripper_mm[1], gripper_mm[2]]
+        self.free_pos = list(self.world_position(gripper_mm))
         self.free_vel = [gripper_vel[0] + self.v, gripper_vel[1], gripper_vel[2]]
 
     def _fly(self, p: list[float], dt: float, t_ns: int) -> None:

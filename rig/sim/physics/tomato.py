@@ -6,6 +6,7 @@ A tomato's size follows from its mass and density; it serves a few trials and we
 a trial uses is in its record, so a trial's metadata says what the world was.
 """
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass
 
@@ -62,6 +63,9 @@ class Tomato:
     leaf_in_ir: bool
     leaf_nir_reflectance: float
     leaf_position: float  # where the leaf sits, 0..1 across the view
+    # the fruit's centre above (+) or below the fingers' centre line (mm); drawn after
+    # every other number of the session, so adding it left those draws as they were
+    seat_height_mm: float = 0.0
 
     @property
     def radius_mm(self) -> float:
@@ -166,7 +170,11 @@ def draw_tomatoes(rng: np.random.Generator, cfg: SimWorldConfig, n: int) -> list
                 leaf_position=round(float(rng.random()), 4),
             )
         )
-    return out
+    heights = rng.uniform(g.seat_height_mm[0], g.seat_height_mm[1], size=n)
+    return [
+        dataclasses.replace(t, seat_height_mm=round(float(h), 3))
+        for t, h in zip(out, heights, strict=True)
+    ]
 
 
 def _mounts(rng: np.random.Generator, cfg: SimWorldConfig, n: int) -> list[str]:

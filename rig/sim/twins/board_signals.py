@@ -114,9 +114,12 @@ class RealisticBoardSignals:
             sp = g.specimen
             a = (3.0 * g.normal_n * sp.radius_mm / (4.0 * sp.contact_modulus_mpa)) ** (1 / 3)
             sigma = math.sqrt(a * a + self.spread_mm * self.spread_mm)
+            # the sensor sits on the finger's centre line, the patch at the fruit's seat:
+            # along the finger and up or down across its face
             off = g.contact_pos_mm - self.tactile_at_mm
+            up = g.height_mm
             share = min(1.0, (2.54 / sigma) ** 2)  # the FSR 400's 5.08 mm active circle
-            force = g.normal_n * share * math.exp(-0.5 * (off / sigma) ** 2)
+            force = g.normal_n * share * math.exp(-0.5 * (off * off + up * up) / (sigma * sigma))
         tactile = self.tactile_fsr.counts(self.silicone(force, dt), dt)
 
         ir = self.ir.counts(g, pos, t_s, noise[3])
