@@ -146,13 +146,28 @@ def dataset_info(dataset) -> dict:
             s: {"trials": c.get("trials"), "outcomes": c.get("outcomes", {})}
             for s, c in m.get("splits", {}).items()
         },
-        # how a person names a trial: its session folder and number, not its uid
-        "trial_names": {
-            src["trial_id"]: f"{src['session']}/trial-{int(src['trial']):04d}"
-            for src in m.get("sources", [])
-            if {"trial_id", "session", "trial"} <= set(src)
-        },
+        "trial_names": trial_names(m.get("sources", [])),
     }
+
+
+def trial_names(sources: list[dict]) -> dict[str, str]:
+    """How a person names each trial: its session folder and number, not its uid.
+
+    Two sessions recorded in the same second under different parent folders have the
+    same folder name; their trials then carry the session's uid as well, so that no two
+    trials of a report share a name.
+    """
+    named = [s for s in sources if {"trial_id", "session", "trial"} <= set(s)]
+    uids: dict[str, set] = {}
+    for s in named:
+        uids.setdefault(s["session"], set()).add(s.get("session_uid"))
+    names = {}
+    for s in named:
+        session = s["session"]
+        if len(uids[session]) > 1:
+            session = f"{session} ({str(s.get('session_uid'))[:8]})"
+        names[s["trial_id"]] = f"{session}/trial-{int(s['trial']):04d}"
+    return names
 
 
 def digest(obj) -> str:

@@ -503,3 +503,35 @@ def test_the_same_recorded_trials_fit_the_same_forest_whatever_their_sessions_id
     val = data.split("val")
     rows = data.take("val", first.inputs)
     assert np.array_equal(first.predict(rows, val.groups), second.predict(rows, val.groups))
+
+
+def test_trials_of_two_sessions_with_the_same_folder_name_are_named_apart():
+    from analysis.data import trial_names
+
+    # two rigs (or two study workers) started a session in the same second
+    sources = [
+        {
+            "trial_id": "aaaa1111-0001",
+            "session": "20261225T1233Z_mixed",
+            "session_uid": "aaaa1111-x",
+            "trial": 1,
+        },
+        {
+            "trial_id": "bbbb2222-0001",
+            "session": "20261225T1233Z_mixed",
+            "session_uid": "bbbb2222-y",
+            "trial": 1,
+        },
+        {
+            "trial_id": "cccc3333-0002",
+            "session": "20261225T1301Z_mixed",
+            "session_uid": "cccc3333-z",
+            "trial": 2,
+        },
+    ]
+    names = trial_names(sources)
+    assert names == {
+        "aaaa1111-0001": "20261225T1233Z_mixed (aaaa1111)/trial-0001",
+        "bbbb2222-0001": "20261225T1233Z_mixed (bbbb2222)/trial-0001",
+        "cccc3333-0002": "20261225T1301Z_mixed/trial-0002",
+    }
