@@ -160,8 +160,21 @@ def open_session(path: Path) -> Session:
     path = Path(path)
     file = path / SESSION_FILE
     if not file.exists():
-        raise ConfigError(f"{path} is not a session folder (no {SESSION_FILE})")
+        raise ConfigError(f"{path} is not a session folder (no {SESSION_FILE}){_inside(path)}")
     return Session(path, parse_record(file.read_text(), file))
+
+
+def _inside(path: Path) -> str:
+    """The session folders just inside `path`, as a hint: `rig run --out DIR` makes its
+    session in a new folder inside DIR, and DIR is an easy thing to pass by mistake."""
+    try:
+        found = sorted(p for p in path.iterdir() if (p / SESSION_FILE).is_file())
+    except OSError:
+        return ""
+    if not found:
+        return ""
+    shown = ", ".join(str(p) for p in found[:3]) + (" …" if len(found) > 3 else "")
+    return f"; the session folders inside it: {shown} (give those, e.g. {path}/*/)"
 
 
 def _write_new(path: Path, text: str) -> None:

@@ -194,3 +194,14 @@ def test_open_session_fails_clearly_on_a_folder_that_is_not_a_session(tmp_path):
 def test_open_session_fails_clearly_on_a_missing_folder(tmp_path):
     with pytest.raises(ConfigError, match="is not a session folder"):
         open_session(tmp_path / "nowhere")
+
+
+def test_a_folder_holding_sessions_is_refused_with_the_sessions_inside_it_named(tmp_path):
+    # `rig run --out DIR` records into a new folder inside DIR: DIR itself is easy to pass
+    first = create_session(tmp_path, _record("slip", seed=1, n=2))
+    second = create_session(tmp_path, _record("pick", seed=2, n=2))
+    with pytest.raises(ConfigError) as caught:
+        open_session(tmp_path)
+    message = str(caught.value)
+    assert "is not a session folder" in message
+    assert str(first.path) in message and str(second.path) in message
