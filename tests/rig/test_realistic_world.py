@@ -520,9 +520,9 @@ def test_a_fruit_seated_off_the_fingers_centre_line_moves_in_the_view_and_on_the
             camera.close()
         tactile[height] = float(np.median(counts[-100:]))
         com_row[height] = frame_features(frames[-1].payload.jpeg, CameraConfig())[0][1]
-    # 620 px of focal length at 720 rows, the fruit 42 mm ahead: 14.8 px per mm, up is -y
     # 620 px of focal length at 720 rows, the fruit 42 mm ahead: 14.8 px per mm by the
-    # pinhole (22 px for 1.5 mm), less where the fingers and the frame's edge cut the blob
+    # pinhole (22 px for 1.5 mm; up is -y), less where the fingers and the frame's edge cut
+    # the blob
     assert 12.0 < com_row[-1.5] - com_row[0.0] < 24.0
     assert 12.0 < com_row[0.0] - com_row[1.5] < 24.0
     # the contact patch moves off the 5 mm sensor either way, a little: it spreads over
